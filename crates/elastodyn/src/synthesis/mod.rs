@@ -1,4 +1,6 @@
 //! Synthesis of the machine at a pose (method.md §4, Eq. 15–21): virtual nodes tying joints to
-//! junction surfaces, assembly and solution.
+//! junction surfaces ([`rbe3`]), the body-block description and assembly at a pose
+//! ([`machine`]).
 
+pub mod machine;
 pub mod rbe3;
