@@ -68,6 +68,22 @@ pub struct BodyBlock {
     /// The six rigid-body motions of the body, `n × 6` (translations x, y, z, then small
     /// rotations about x, y, z through the body-frame origin, body-frame directions).
     pub rigid: Mat<f64>,
+    /// The body's model coordinates from block coordinates, `x_model = E x_block`: for a
+    /// reduced part the reduced coordinates `q` of its [`crate::reduce::ReducedComponent`]
+    /// (so mode shapes expand through its recovery matrix), for a full part the nodal
+    /// displacements `3 n_nodes` (node `a`, direction `c` at row `3a + c`, body frame).
+    pub expand: Expansion,
+}
+
+/// A linear map from block coordinates to model coordinates (see [`BodyBlock::expand`]).
+#[derive(Clone, Debug)]
+pub enum Expansion {
+    /// The block coordinates are the model coordinates.
+    Identity,
+    /// Dense `n_model × n_block`.
+    Dense(Mat<f64>),
+    /// Sparse `n_model × n_block`.
+    Sparse(SparseMat),
 }
 
 /// An attachment of a body: `body` indexes the body list, `attachment` that body's
