@@ -22,8 +22,12 @@ use crate::commands::{load_part, parse_list, PartArgs};
 enum Method {
     /// Craig–Bampton: static constraint modes + fixed-interface modes.
     Cb,
-    /// Improved CMS: iterated improved static modes + fixed-interface modes.
+    /// Improved CMS: iterated improved static modes + fixed-interface modes (the paper's
+    /// basis, same size as CB; stiffer than exact through the junctions).
     Icms,
+    /// Craig–Bampton augmented by the ICMS corrections (up to n_b more coordinates):
+    /// statically exact, and never worse than CB or ICMS.
+    IcmsAug,
 }
 
 #[derive(Args, Debug)]
@@ -108,6 +112,7 @@ pub fn run(args: ReduceArgs) -> Result<ExitCode> {
         method: match args.method {
             Method::Cb => ReductionMethod::CraigBampton,
             Method::Icms => ReductionMethod::Icms,
+            Method::IcmsAug => ReductionMethod::IcmsAugmented,
         },
         ..ReduceParams::default()
     };
@@ -170,7 +175,8 @@ pub fn run(args: ReduceArgs) -> Result<ExitCode> {
             "full_dofs": 3 * part.mesh.n_nodes(),
             "reduced_dofs": n_r,
             "boundary_dofs": n_b,
-            "modes_kept": rc.n_modes,
+            "modes_kept": i.n_modes,
+            "icms_corrections_kept": i.n_augmented,
             "mass_kg": rc.mass,
             "mass_condition": i.mass_condition,
             "icms_iterations": i.icms_iterations,
@@ -186,7 +192,7 @@ pub fn run(args: ReduceArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     println!(
-        "{}: {} full DOFs -> {} reduced DOFs ({} boundary + {} modes), {:?}, mass {:.6} kg",
+        "{}: {} full DOFs -> {} reduced DOFs ({} boundary + {} modal), {:?}, mass {:.6} kg",
         args.part.mesh,
         3 * part.mesh.n_nodes(),
         n_r,
@@ -198,7 +204,7 @@ pub fn run(args: ReduceArgs) -> Result<ExitCode> {
     for j in &rc.junctions {
         println!("  junction {:<16} {:?}: {} boundary DOFs", j.name, j.kind, j.n_boundary);
     }
-    if params.method == ReductionMethod::Icms {
+    if params.method != ReductionMethod::CraigBampton {
         println!(
             "  ICMS: {} iterations, last relative change {:.2e} ({})",
             i.icms_iterations,

@@ -252,6 +252,39 @@ fn reduce_json_and_file() {
     assert_eq!(&bytes[..4], b"PK\x03\x04", "a ZIP (.npz) archive");
 }
 
+/// `--method icms-aug` on the same beam: CB's 12 + 15 coordinates plus the ICMS corrections
+/// (at most 12; the rigid directions of the 12 boundary DOFs add nothing, so 6 here), and since
+/// its span contains CB's, its free–free frequencies are at most CB's (Rayleigh–Ritz on nested
+/// spaces) and above the full ones; the lowest within 1e-5 (measured 1e-8: ICMS converges to
+/// the lowest n_b − 6 modes).
+#[test]
+fn reduce_icms_augmented() {
+    let run = |method: &str| {
+        stdout_json(&elastodyn(&[
+            "reduce",
+            "box:1.2,0.2,0.2:12,2,2",
+            "--junction",
+            "xmin",
+            "--junction",
+            "xmax",
+            "--method",
+            method,
+            "--json",
+        ]))
+    };
+    let (cb, aug) = (run("cb"), run("icms-aug"));
+    let extra = aug["icms_corrections_kept"].as_u64().unwrap();
+    assert!(extra > 0 && extra <= 12, "{extra}");
+    assert_eq!(aug["reduced_dofs"].as_u64().unwrap(), 12 + 15 + extra);
+    let full = floats(&aug["frequencies_free_full_hz"]);
+    let (fc, fa) =
+        (floats(&cb["frequencies_free_reduced_hz"]), floats(&aug["frequencies_free_reduced_hz"]));
+    for k in 0..full.len() {
+        assert!(fa[k] <= fc[k] * (1.0 + 1e-9) && fa[k] >= full[k] * (1.0 - 1e-9), "mode {k}");
+    }
+    assert!((fa[0] - full[0]) / full[0] < 1e-5, "{} vs {}", fa[0], full[0]);
+}
+
 #[test]
 fn error_reduce_bad_junctions() {
     let out = elastodyn(&["reduce", "box:1,0.2,0.2:5,1,1", "--junction", "xmin:rigid"]);

@@ -194,6 +194,47 @@ pub(crate) fn icms(
     Ok(IcmsOutcome { t_s: t, iterations, last_change, converged })
 }
 
+/// Relative threshold on the eigenvalues of the corrections' `m_ii` Gram matrix below which a
+/// correction direction counts as dependent on `Φ` and the other corrections and is dropped.
+const AUGMENT_DROP: f64 = 1e-10;
+
+/// The ICMS corrections `D = T_ICMS − T_G` (`n_i × n_b`) made `m_ii`-orthonormal to `Φ`
+/// (mass-normalised modes) and to each other, for [`super::ReductionMethod::IcmsAugmented`]:
+/// `D ← D − Φ (Φᵀ m_ii D)` twice (classical Gram–Schmidt, repeated for round-off), then
+/// `Dᵀ m_ii D = V Λ Vᵀ` and `D ← D V_k Λ_k^{-½}` over the eigenvalues above `AUGMENT_DROP · λ_max`
+/// (the scale-free test of linear dependence; the columns dropped are combinations of the
+/// others and of `Φ`, so the span — and the model — does not change).
+pub(crate) fn augmentation(
+    m_ii: &SparseMat,
+    t_icms: &Mat<f64>,
+    t_g: &Mat<f64>,
+    phi: &Mat<f64>,
+) -> Result<Mat<f64>, ReduceError> {
+    let (ni, nb) = (t_g.nrows(), t_g.ncols());
+    let mut d = t_icms - t_g;
+    let mut md = Mat::<f64>::zeros(ni, nb);
+    for _ in 0..2 {
+        if phi.ncols() == 0 {
+            break;
+        }
+        sparse_dense_matmul(md.as_mut(), Accum::Replace, m_ii.as_ref(), d.as_ref(), 1.0, Par::Seq);
+        let c = phi.transpose() * &md; // p × n_b
+        matmul(d.as_mut(), Accum::Add, phi.as_ref(), c.as_ref(), -1.0, Par::Seq);
+    }
+    sparse_dense_matmul(md.as_mut(), Accum::Replace, m_ii.as_ref(), d.as_ref(), 1.0, Par::Seq);
+    let mut gram = d.transpose() * &md;
+    symmetrise(&mut gram);
+    let eig = gram
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|_| ReduceError::Solve(SolveError::DenseEigenNoConvergence))?;
+    let lambda: Vec<f64> = (0..nb).map(|i| eig.S()[i]).collect();
+    let max = lambda.iter().fold(0.0f64, |a, &b| a.max(b));
+    let keep: Vec<usize> = (0..nb).filter(|&i| lambda[i] > AUGMENT_DROP * max).collect();
+    let v = eig.U();
+    let w = Mat::<f64>::from_fn(nb, keep.len(), |r, c| v[(r, keep[c])] / lambda[keep[c]].sqrt());
+    Ok(&d * &w)
+}
+
 /// `A_R = Tᵀ A T` for `T = [[x], [I, 0]]` (`x = [T_S, Φ]`, `n_i × (n_b + p)`).
 pub(crate) fn project(
     a_ii: &SparseMat,

@@ -32,7 +32,11 @@
 //! `T_G + Δ`; its span contains the static shapes only if `Δ ⊂ span Φ`, in which case it spans
 //! the same space as CB (same model). Hence ICMS at equal size is **not** statically exact: it
 //! is stiffer (Rayleigh–Ritz: the reduced compliance `fᵀu_R ≤ fᵀu` for every load), and the
-//! tests measure by how much.
+//! tests measure by how much. [`ReductionMethod::IcmsAugmented`] keeps the corrections as
+//! extra coordinates instead, `[T_G, Φ, D]` with `D = T_ICMS − T_G` orthonormalised: its span
+//! contains both the CB and the ICMS spans, so it is statically exact and, by Rayleigh–Ritz on
+//! nested spaces, never worse than either in any eigenvalue, at the price of `n_d ≤ n_b` more
+//! coordinates (12 for three condensed junctions: the six rigid directions add nothing).
 //!
 //! # Measured (tests in `tests.rs`)
 //! Free steel beam 1.2 × 0.2 × 0.2 m, TET10 6 × 2 × 2 cells (975 DOFs), three condensed
@@ -48,7 +52,13 @@
 //! ICMS makes the lowest `n_b − 6` elastic modes essentially exact (it converges to them,
 //! Friswell et al. 1998) but, at equal size, loses 7–14 % of static compliance through the
 //! junctions (CB: exact, 1e-11). With a 75-DOF Surface junction clamped and a condensed one
-//! loaded, ICMS (30 iterations) is 18 % too stiff. For stiffness maps use CB.
+//! loaded, ICMS (10 iterations) is 16 % too stiff. For stiffness maps use CB or the augmented
+//! form, which on the same beam is statically exact (1.9e-11) with eigenvalue errors
+//!
+//! | p  | IcmsAugmented (n_d = 12)                                 | coordinates |
+//! |----|----------------------------------------------------------|------|
+//! | 5  | 2.1e-12 2.1e-12 1.1e-10 1.6e-9 1.7e-9 2.6e-12            | 35 (CB p = 15: 33, errors 9e-4 … 8e-3) |
+//! | 15 | 2.1e-12 2.1e-12 1.2e-11 1.6e-10 1.7e-10 5.0e-13          | 45 |
 //!
 //! ~17k-DOF beam 1.6 × 0.3 × 0.3 m (TET10 16 × 6 × 6 cells, 16 731 DOFs), free, four
 //! junctions (ends + two top pads), p = 15, shared 2-core machine at load ≈ 6 (figures ~3×
@@ -171,8 +181,16 @@ pub enum ReductionMethod {
     /// Craig–Bampton: Guyan static constraint modes (Eq. 5). The default.
     #[default]
     CraigBampton,
-    /// ICMS-improved static modes (Eq. 6–9), then the fixed-interface modes.
+    /// ICMS-improved static modes (Eq. 6–9), then the fixed-interface modes: the paper's basis,
+    /// `n_b + p` coordinates. Not statically exact (see the module docs).
     Icms,
+    /// Craig–Bampton augmented by the ICMS corrections: the basis `[T_G, Φ, D]` with
+    /// `D = T_ICMS − T_G` made `m_ii`-orthonormal to `Φ` and to itself (dependent columns
+    /// dropped), `n_b + p + n_d` coordinates (`n_d ≤ n_b`). It contains the Craig–Bampton space,
+    /// so it is statically exact through the junctions and every eigenvalue is at most CB's
+    /// (Rayleigh–Ritz), and it contains the ICMS space, so it is at least as good as ICMS on
+    /// the modes ICMS converges to.
+    IcmsAugmented,
 }
 
 /// Parameters of [`reduce`].
@@ -248,6 +266,8 @@ pub struct ReductionInfo {
     pub n_boundary: usize,
     /// Fixed-interface modes `p`.
     pub n_modes: usize,
+    /// ICMS corrections kept by [`ReductionMethod::IcmsAugmented`] (0 otherwise).
+    pub n_augmented: usize,
     /// Method used.
     pub method: ReductionMethod,
     /// ICMS iterations done (0 for CB).
@@ -289,7 +309,9 @@ pub struct ReducedComponent {
     pub boundary: Vec<BoundaryDof>,
     /// Junction geometry (body frame), in the order given to [`reduce`].
     pub junctions: Vec<JunctionGeometry>,
-    /// Number of modal coordinates `p`.
+    /// Number of interior (generalised) coordinates after the boundary ones: the `p`
+    /// fixed-interface modes, plus the `n_d` ICMS corrections for
+    /// [`ReductionMethod::IcmsAugmented`].
     pub n_modes: usize,
     /// Recovery matrix `3 n_nodes × (n_b + p)`: full-mesh displacements `u = R q`, row
     /// `3a + c` (node `a`, direction `c`).
@@ -485,12 +507,13 @@ pub fn reduce(
     info.seconds_static = t0.elapsed().as_secs_f64();
 
     let t0 = Instant::now();
-    let t_s = match params.method {
+    // `t_s`: the static part of the basis; `t_icms`: the ICMS modes kept as corrections.
+    let (t_s, t_icms) = match params.method {
         ReductionMethod::CraigBampton => {
             info.icms_converged = true;
-            t_g
+            (t_g, None)
         }
-        ReductionMethod::Icms => {
+        ReductionMethod::Icms | ReductionMethod::IcmsAugmented => {
             let out = craig_bampton::icms(
                 &chol,
                 &blocks,
@@ -501,7 +524,11 @@ pub fn reduce(
             info.icms_iterations = out.iterations;
             info.icms_change = out.last_change;
             info.icms_converged = out.converged;
-            out.t_s
+            if params.method == ReductionMethod::IcmsAugmented {
+                (t_g, Some(out.t_s))
+            } else {
+                (out.t_s, None)
+            }
         }
     };
     info.seconds_icms = t0.elapsed().as_secs_f64();
@@ -529,10 +556,25 @@ pub fn reduce(
     info.seconds_modes = t0.elapsed().as_secs_f64();
 
     let t0 = Instant::now();
-    let q = nb + p;
-    let x = Mat::<f64>::from_fn(ni, q, |i, j| if j < nb { t_s[(i, j)] } else { phi[(i, j - nb)] });
+    let d = match &t_icms {
+        Some(t_icms) => craig_bampton::augmentation(&blocks.m_ii, t_icms, &t_s, &phi)?,
+        None => Mat::<f64>::zeros(ni, 0),
+    };
+    drop(t_icms);
+    info.n_augmented = d.ncols();
+    let q = nb + p + d.ncols();
+    let x = Mat::<f64>::from_fn(ni, q, |i, j| {
+        if j < nb {
+            t_s[(i, j)]
+        } else if j < nb + p {
+            phi[(i, j - nb)]
+        } else {
+            d[(i, j - nb - p)]
+        }
+    });
     drop(t_s);
     drop(phi);
+    drop(d);
     let k_r = craig_bampton::project(&blocks.k_ii, &blocks.k_ib, &blocks.k_bb, &x);
     let m_r = craig_bampton::project(&blocks.m_ii, &blocks.m_ib, &blocks.m_bb, &x);
     // Recovery: u_full = T_junction · [x q; q_b].
@@ -565,7 +607,7 @@ pub fn reduce(
         k_r,
         boundary: tr.boundary,
         junctions: tr.geometry,
-        n_modes: p,
+        n_modes: q - nb,
         recovery,
         mass: asm.mass,
         info,

@@ -325,7 +325,9 @@ fn statics_through_condensed_junction_is_exact() {
     )
     .unwrap();
     let reference = full_virtual_response(&mesh, &vn, LOAD);
-    for method in [ReductionMethod::CraigBampton, ReductionMethod::Icms] {
+    for method in
+        [ReductionMethod::CraigBampton, ReductionMethod::Icms, ReductionMethod::IcmsAugmented]
+    {
         let red = reduce(
             &mesh,
             &steel(),
@@ -347,7 +349,7 @@ fn statics_through_condensed_junction_is_exact() {
             red.info.icms_iterations
         );
         match method {
-            ReductionMethod::CraigBampton => {
+            ReductionMethod::CraigBampton | ReductionMethod::IcmsAugmented => {
                 assert!(et < 1e-8 && er < 1e-8, "{et:e} {er:e}");
             }
             ReductionMethod::Icms => assert!(work_r <= work_f * (1.0 + 1e-10)),
@@ -524,6 +526,55 @@ fn icms_vs_cb_table() {
         }
         eprintln!("p = {p:2}: static compliance ICMS / CB = {:.6}", compliance[1] / compliance[0]);
         assert!(compliance[1] <= compliance[0] * (1.0 + 1e-9));
+    }
+}
+
+/// The augmented basis `[T_G, Φ, D]` contains both the CB and the ICMS spaces, so by
+/// Rayleigh–Ritz (nested trial spaces) it can do no worse than either: its static compliance
+/// through the junctions equals CB's, the exact one (tolerance 1e-9: both are exact static
+/// condensations, differing by the round-off of the solves, cond(k_ii)·ε ≈ 1e-11), and each
+/// eigenvalue is at most the smaller of CB's and ICMS's and at least the full model's (1e-9
+/// relative slack for round-off). Measured on the 3-junction free beam (printed).
+#[test]
+fn icms_augmented_never_worse_than_cb_or_icms() {
+    let mesh = free_beam();
+    let n = 6;
+    let full = full_free_elastic(&mesh, n);
+    for p in [5, 15] {
+        let mut eig = Vec::new();
+        let mut compliance = Vec::new();
+        for method in
+            [ReductionMethod::CraigBampton, ReductionMethod::Icms, ReductionMethod::IcmsAugmented]
+        {
+            let red =
+                reduce(&mesh, &steel(), &free_junctions(), &ReduceParams { method, ..params(p) })
+                    .unwrap();
+            let e = generalized_eigen(red.k_r.as_ref(), red.m_r.as_ref()).unwrap();
+            let n_rigid = e.values.iter().filter(|&&l| l.abs() < 1e-8 * e.values[6]).count();
+            assert_eq!(n_rigid, 6, "{method:?}: {:?}", &e.values[..8]);
+            let err: Vec<f64> = (0..n).map(|i| (e.values[6 + i] - full[i]) / full[i]).collect();
+            eprintln!(
+                "p = {p:2} {method:?}: {} coordinates, eigenvalue errors {}, cond(m_R) {:.1e}",
+                red.n_reduced(),
+                sci(&err),
+                red.info.mass_condition
+            );
+            if method == ReductionMethod::IcmsAugmented {
+                assert_eq!(red.n_modes, p + red.info.n_augmented);
+                assert!(red.info.n_augmented > 0 && red.info.n_augmented <= 18);
+            }
+            let fixed: Vec<usize> = (0..6).collect();
+            let f: Vec<(usize, f64)> = (0..6).map(|i| (6 + i, LOAD[i])).collect();
+            let u = reduced_static(&red, &fixed, &f);
+            compliance.push((0..6).map(|i| LOAD[i] * u[6 + i]).sum::<f64>());
+            eig.push(e.values[6..6 + n].to_vec());
+        }
+        let (cb, icms, aug) = (&eig[0], &eig[1], &eig[2]);
+        assert!(rel(compliance[2], compliance[0]) < 1e-9, "{compliance:?}");
+        for i in 0..n {
+            assert!(aug[i] <= cb[i].min(icms[i]) * (1.0 + 1e-9), "p = {p}, mode {i}");
+            assert!(aug[i] >= full[i] * (1.0 - 1e-9), "p = {p}, mode {i}");
+        }
     }
 }
 

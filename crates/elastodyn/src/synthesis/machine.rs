@@ -97,6 +97,8 @@ pub struct Site {
 }
 
 /// A joint at a pose. `None` on a side is the ground (fixed).
+// One per joint and pose, built by value: boxing the 6×6 would only add an allocation.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum Connection {
     /// A joint spring `k_J` (global frame, at the joint point, N/m, N/rad, N·m/rad), Eq. (14).
