@@ -1,0 +1,352 @@
+//! A sliding junction condensed onto its contact patch at each pose (method.md §4, "Prismatic
+//! joints"), exact in statics, in time independent of the strip's size.
+//!
+//! A [`super::JunctionKind::Sliding`] junction keeps every node of its strip as boundary DOFs
+//! (`u_s`, `n_s` of them), so that the patch's virtual node `U = C(s) u_s` (Eq. 18, the facets
+//! under the patch centred at `s`) can be formed exactly for any `s`. Kept as they are, the strip
+//! DOFs make the machine large (hundreds to thousands of DOFs per strip). At a pose only `U`
+//! carries a load, so the strip can be condensed onto it: with the reduced coordinates split as
+//! `x = [u_s; y]` (`y`: the other junctions and the modal coordinates),
+//! `u_s` minimising the energy for given `(U, y)` under `C u_s = U` is
+//!
+//! `u_s = P a − G y`, `a = A (U + C G y)`, with `F = K_ss⁻¹`, `G = F K_sy`, `P = F Cᵀ`,
+//! `A = (C F Cᵀ)⁻¹` (6×6),
+//!
+//! and the condensed model in `z = [U; y]` is
+//!
+//! `K(s) = [[A, A C G], [(C G)ᵀ A, S_yy + (C G)ᵀ A C G]]`, `S_yy = K_yy − K_ys G`,
+//!
+//! the exact static condensation (the strip's static deformation is solved exactly), and
+//! `M(s) = Lᵀ N(s) L` with `L = [[A, A C G], [0, I]]` (the map `z ↦ [a; y]`) and
+//! `N = [[C W Cᵀ, C V], [(C V)ᵀ, N_yy]]`, `W = F M_ss F`, `V = F (M_sy − M_ss G)`,
+//! `N_yy = M_yy − M_ys G − Gᵀ M_sy + Gᵀ M_ss G`: the strip's inertia projected on those static
+//! shapes. That alone is Guyan on the strip, poor for dynamics (the fixed-interface modes
+//! were computed with the whole strip held): so `r` **strip modes** are kept too, the lowest
+//! of `(K_ss, M_ss)` (`Ψ`, `M_ss`-orthonormal, eigenvalues `Λ`; the strip's characteristic
+//! constraint modes, Castanier, Tan & Pierre, *AIAA J.* 39 (2001) 1182–1187), made to leave the
+//! patch's virtual node alone, `Ψ' = Ψ − P A C Ψ` (so `C Ψ' = 0`), with coordinates `η`:
+//! `z = [U; y; η]`, `u_s = P a − G y + Ψ' η`. In `(a, y, η)` the stiffness is
+//! `blockdiag(A⁻¹, S_yy, Λ − (CΨ)ᵀ A CΨ)` and the new mass blocks follow from
+//! `F M_ss Ψ = Ψ Λ⁻¹` (closed forms in [`SlidingCondensation::at`]). `F`, `G`, `W`, `V`,
+//! `S_yy`, `N_yy`, `Ψ` are computed once ([`SlidingCondensation::new`], `O(n_s³)`); each pose
+//! costs `O(n_p² + n_p (n_y + r))` with `n_p` the patch's DOFs.
+//!
+//! Statics through `U` and the other junctions is exact (tested against the full model with
+//! the patch there); frequencies are upper bounds of the uncondensed model's (Rayleigh–Ritz on
+//! a subspace): on a beam whose strip is a fifth of its nodes, +2 … +100 % without strip modes,
+//! ≤ 2e-7 with 20 (tests).
+//!
+//! This is the choice for sliding junctions (issue 3): the strip is kept in the reduced file
+//! (exact for any patch position), and condensed per pose to `6 + r` coordinates. The other
+//! option, virtual nodes at stations interpolated between, was measured at 13 % (translations)
+//! and 16 % (rotations) off in compliance half-way between stations spaced by the patch length
+//! (`reduce::tests::sliding_by_stations_vs_strip_measured`).
+
+use faer::Mat;
+
+use super::{JunctionKind, ReduceError, ReducedComponent};
+use crate::solve::dense::{generalized_eigen, solve_spd};
+use crate::solve::sparse::SolveError;
+use crate::synthesis::rbe3::VirtualNode;
+
+/// The pose-independent part of the condensation of one sliding junction (module docs).
+#[derive(Clone, Debug)]
+pub struct SlidingCondensation {
+    junction: usize,
+    /// First reduced coordinate of the strip (its DOFs are `offset .. offset + n_s`).
+    offset: usize,
+    n_s: usize,
+    /// Reduced coordinates that are not on the strip, in order (`y`).
+    others: Vec<usize>,
+    f: Mat<f64>,
+    g: Mat<f64>,
+    w: Mat<f64>,
+    v: Mat<f64>,
+    s_yy: Mat<f64>,
+    n_yy: Mat<f64>,
+    /// Strip modes `Ψ` (`n_s × r`, `M_ss`-orthonormal) and their eigenvalues `Λ`.
+    psi: Mat<f64>,
+    lambda: Vec<f64>,
+    /// `Rᵀ Ψ`, `R = M_sy − M_ss G` (`n_y × r`).
+    r_psi: Mat<f64>,
+}
+
+/// The condensed model of a component at one patch position: coordinates `z = [U; y]`, `U` the
+/// patch's virtual node (6, body frame, at its reference point), `y` the component's other
+/// reduced coordinates in order ([`SlidingCondensation::others`]).
+#[derive(Clone, Debug)]
+pub struct CondensedPatch {
+    /// `K(s)`, `(6 + n_y)²`.
+    pub k: Mat<f64>,
+    /// `M(s)`, `(6 + n_y)²`.
+    pub m: Mat<f64>,
+    /// The patch's virtual node (nodes and `C_V` on the mesh).
+    pub virtual_node: VirtualNode,
+    /// `C G`, 6 × n_y (for the expansion).
+    c_g: Mat<f64>,
+    /// `A`, 6 × 6.
+    a: Mat<f64>,
+    /// Patch columns: for each strip DOF under the patch, its index in `0..n_s` and its column
+    /// in `C`.
+    c: Mat<f64>,
+    cols: Vec<usize>,
+    /// `B = A C Ψ` (6 × r).
+    b: Mat<f64>,
+}
+
+impl SlidingCondensation {
+    /// Precomputes the condensation of sliding junction `junction` of `rc` with `strip_modes`
+    /// strip modes (at most `n_s − 6`; 20 is a good default). Errors: not a
+    /// sliding junction; the strip not restrained when the rest of the model is held
+    /// (`K_ss` singular: a component whose only junction is the sliding one).
+    pub fn new(
+        rc: &ReducedComponent,
+        junction: usize,
+        strip_modes: usize,
+    ) -> Result<Self, ReduceError> {
+        let g = rc.junctions.get(junction).ok_or(ReduceError::Dimension {
+            what: "junction index",
+            expected: rc.junctions.len(),
+            got: junction,
+        })?;
+        if !matches!(g.kind, JunctionKind::Sliding { .. }) {
+            return Err(ReduceError::InvalidSliding {
+                junction: g.name.clone(),
+                reason: "not a sliding junction".into(),
+            });
+        }
+        let (offset, n_s) = (g.boundary_offset, g.n_boundary);
+        let n = rc.n_reduced();
+        let others: Vec<usize> = (0..n).filter(|&i| i < offset || i >= offset + n_s).collect();
+        let n_y = others.len();
+        let ss = |a: &Mat<f64>| Mat::<f64>::from_fn(n_s, n_s, |i, j| a[(offset + i, offset + j)]);
+        let sy = |a: &Mat<f64>| Mat::<f64>::from_fn(n_s, n_y, |i, j| a[(offset + i, others[j])]);
+        let yy = |a: &Mat<f64>| Mat::<f64>::from_fn(n_y, n_y, |i, j| a[(others[i], others[j])]);
+        let (k_ss, k_sy, k_yy) = (ss(&rc.k_r), sy(&rc.k_r), yy(&rc.k_r));
+        let (m_ss, m_sy, m_yy) = (ss(&rc.m_r), sy(&rc.m_r), yy(&rc.m_r));
+        let not_restrained = |e: SolveError| match e {
+            SolveError::NotPositiveDefinite { .. } => ReduceError::InvalidSliding {
+                junction: g.name.clone(),
+                reason: "the strip is not restrained by the component's other junctions \
+                         (a sliding junction needs at least one other junction)"
+                    .into(),
+            },
+            other => ReduceError::Solve(other),
+        };
+        let f = solve_spd(k_ss.as_ref(), Mat::<f64>::identity(n_s, n_s).as_ref())
+            .map_err(not_restrained)?;
+        let gm = &f * &k_sy;
+        let mut s_yy = &k_yy - k_sy.transpose() * &gm;
+        let mf = &m_ss * &f;
+        let w = &f * &mf;
+        let m_ss_g = &m_ss * &gm;
+        let v = &f * (&m_sy - &m_ss_g);
+        let ys_g = m_sy.transpose() * &gm;
+        let mut n_yy = &m_yy - &ys_g - ys_g.transpose() + gm.transpose() * &m_ss_g;
+        symmetrise(&mut s_yy);
+        symmetrise(&mut n_yy);
+        let r = strip_modes.min(n_s.saturating_sub(6));
+        let (psi, lambda) = if r > 0 {
+            // The lowest pairs of (K_ss, M_ss) as the highest of (M_ss, K_ss), μ = 1/λ: a dense
+            // solver resolves eigenvalues relative to the largest, so the inverted pencil gets
+            // the wanted ones to full accuracy. `x` is K_ss-orthonormal; ψ = x / √μ.
+            let e = generalized_eigen(m_ss.as_ref(), k_ss.as_ref())?;
+            let top: Vec<usize> = (0..r).map(|j| n_s - 1 - j).collect();
+            let psi = Mat::<f64>::from_fn(n_s, r, |i, j| {
+                e.vectors[(i, top[j])] / e.values[top[j]].sqrt()
+            });
+            (psi, top.iter().map(|&t| 1.0 / e.values[t]).collect())
+        } else {
+            (Mat::<f64>::zeros(n_s, 0), Vec::new())
+        };
+        let r_psi = (&m_sy - &m_ss_g).transpose() * &psi;
+        Ok(SlidingCondensation {
+            junction,
+            offset,
+            n_s,
+            others,
+            f,
+            g: gm,
+            w,
+            v,
+            s_yy,
+            n_yy,
+            psi,
+            lambda,
+            r_psi,
+        })
+    }
+
+    /// Reduced coordinates of `rc` that are kept as `y` (all but the strip's), in order.
+    pub fn others(&self) -> &[usize] {
+        &self.others
+    }
+
+    /// The condensed model with the patch centred at `s` (`axis · x`, m) and its virtual node at
+    /// `reference` (default: the patch's weighted centroid); see
+    /// [`ReducedComponent::sliding_patch`] for the patch and its errors. `rc` must be the
+    /// component this condensation was built from.
+    pub fn at(
+        &self,
+        rc: &ReducedComponent,
+        s: f64,
+        reference: Option<[f64; 3]>,
+    ) -> Result<CondensedPatch, ReduceError> {
+        if rc.n_reduced() != self.n_s + self.others.len() {
+            return Err(ReduceError::Dimension {
+                what: "reduced coordinates of the component",
+                expected: self.n_s + self.others.len(),
+                got: rc.n_reduced(),
+            });
+        }
+        let (vn, index) = rc.sliding_patch(self.junction, s, reference)?;
+        // C restricted to the patch's strip DOFs: 6 × n_p, with their strip indices.
+        let n_p = 3 * index.len();
+        let mut cols = Vec::with_capacity(n_p);
+        for &i in &index {
+            for d in 0..3 {
+                cols.push(i + d - self.offset);
+            }
+        }
+        let c = Mat::<f64>::from_fn(6, n_p, |r, j| vn.c_v[(r, j)]);
+        let n_y = self.others.len();
+        let gather =
+            |a: &Mat<f64>, ncols: usize| Mat::<f64>::from_fn(n_p, ncols, |i, j| a[(cols[i], j)]);
+        // C F Cᵀ, C W Cᵀ: only the patch block of F and W is needed.
+        let f_pp = Mat::<f64>::from_fn(n_p, n_p, |i, j| self.f[(cols[i], cols[j])]);
+        let w_pp = Mat::<f64>::from_fn(n_p, n_p, |i, j| self.w[(cols[i], cols[j])]);
+        let cfc = &c * &f_pp * c.transpose();
+        let a = solve_spd(cfc.as_ref(), Mat::<f64>::identity(6, 6).as_ref())?;
+        let c_g = &c * gather(&self.g, n_y);
+        let c_v = &c * gather(&self.v, n_y);
+        let cwc = &c * &w_pp * c.transpose();
+        let r = self.psi.ncols();
+        let dim = 6 + n_y + r;
+        let c_psi = &c * gather(&self.psi, r); // 6 × r
+        let b = &a * &c_psi;
+        let a_cg = &a * &c_g;
+        // In the coordinates (a, y, η): K = blockdiag(A⁻¹, S_yy, Λ − (CΨ)ᵀ A (CΨ)),
+        // M = [[C W Cᵀ, C V, CΨΛ⁻¹ − C W Cᵀ B], [·, N_yy, RᵀΨ − (C V)ᵀ B],
+        //      [·, ·, I − 2 sym(Λ⁻¹ (CΨ)ᵀ B) + Bᵀ C W Cᵀ B]]; then z = [U; y; η] by L.
+        let a_inv = &cfc;
+        let mut k_ay = Mat::<f64>::zeros(dim, dim);
+        let mut m_ay = Mat::<f64>::zeros(dim, dim);
+        let k_eta = -(c_psi.transpose() * &b);
+        let cwc_b = &cwc * &b;
+        let a_eta = Mat::<f64>::from_fn(6, r, |i, j| c_psi[(i, j)] / self.lambda[j]) - &cwc_b;
+        let y_eta = &self.r_psi - c_v.transpose() * &b;
+        let lc = Mat::<f64>::from_fn(r, 6, |i, j| c_psi[(j, i)] / self.lambda[i]);
+        let lcb = &lc * &b;
+        let m_eta = b.transpose() * &cwc_b - &lcb - lcb.transpose();
+        for i in 0..6 {
+            for j in 0..6 {
+                k_ay[(i, j)] = a_inv[(i, j)];
+                m_ay[(i, j)] = cwc[(i, j)];
+            }
+            for j in 0..n_y {
+                m_ay[(i, 6 + j)] = c_v[(i, j)];
+            }
+            for j in 0..r {
+                m_ay[(i, 6 + n_y + j)] = a_eta[(i, j)];
+            }
+        }
+        for i in 0..n_y {
+            for j in 0..n_y {
+                k_ay[(6 + i, 6 + j)] = self.s_yy[(i, j)];
+                m_ay[(6 + i, 6 + j)] = self.n_yy[(i, j)];
+            }
+            for j in 0..r {
+                m_ay[(6 + i, 6 + n_y + j)] = y_eta[(i, j)];
+            }
+        }
+        for i in 0..r {
+            for j in 0..r {
+                let o = 6 + n_y;
+                k_ay[(o + i, o + j)] = k_eta[(i, j)] + if i == j { self.lambda[i] } else { 0.0 };
+                m_ay[(o + i, o + j)] = m_eta[(i, j)] + if i == j { 1.0 } else { 0.0 };
+            }
+        }
+        // lower triangle of M from the upper one
+        for j in 0..dim {
+            for i in j + 1..dim {
+                m_ay[(i, j)] = m_ay[(j, i)];
+            }
+        }
+        let l = lift(&a, &a_cg, n_y, r);
+        let mut k = l.transpose() * (&k_ay * &l);
+        let mut m = l.transpose() * (&m_ay * &l);
+        symmetrise(&mut k);
+        symmetrise(&mut m);
+        Ok(CondensedPatch { k, m, virtual_node: vn, c_g, a, c, cols, b })
+    }
+
+    /// The component's reduced coordinates from the condensed ones, `x = E z`
+    /// (`n_reduced × (6 + n_y + r)`): `u_s = P a − G y + Ψ' η`, `y = y` (module docs).
+    pub fn expansion(&self, patch: &CondensedPatch) -> Mat<f64> {
+        let n_y = self.others.len();
+        let r = self.psi.ncols();
+        let a_cg = &patch.a * &patch.c_g;
+        let l = lift(&patch.a, &a_cg, n_y, r);
+        // P = F Cᵀ over the patch columns: n_s × 6; Ψ' = Ψ − P B.
+        let n_p = patch.cols.len();
+        let f_sp = Mat::<f64>::from_fn(self.n_s, n_p, |i, j| self.f[(i, patch.cols[j])]);
+        let p = &f_sp * patch.c.transpose();
+        let psi_c = &self.psi - &p * &patch.b;
+        // [u_s; y] = [[P, −G, Ψ'], [0, I, 0]] L z
+        let dim = 6 + n_y + r;
+        let mut basis = Mat::<f64>::zeros(self.n_s + n_y, dim);
+        for i in 0..self.n_s {
+            for j in 0..6 {
+                basis[(i, j)] = p[(i, j)];
+            }
+            for j in 0..n_y {
+                basis[(i, 6 + j)] = -self.g[(i, j)];
+            }
+            for j in 0..r {
+                basis[(i, 6 + n_y + j)] = psi_c[(i, j)];
+            }
+        }
+        for j in 0..n_y {
+            basis[(self.n_s + j, 6 + j)] = 1.0;
+        }
+        let bl = &basis * &l;
+        let n = self.n_s + n_y;
+        let mut e = Mat::<f64>::zeros(n, dim);
+        for j in 0..dim {
+            for i in 0..self.n_s {
+                e[(self.offset + i, j)] = bl[(i, j)];
+            }
+            for (q, &o) in self.others.iter().enumerate() {
+                e[(o, j)] = bl[(self.n_s + q, j)];
+            }
+        }
+        e
+    }
+}
+
+/// `L = [[A, A C G, 0], [0, I, 0], [0, 0, I]]` (`z = [U; y; η] ↦ [a; y; η]`).
+fn lift(a: &Mat<f64>, a_cg: &Mat<f64>, n_y: usize, r: usize) -> Mat<f64> {
+    let dim = 6 + n_y + r;
+    Mat::<f64>::from_fn(dim, dim, |i, j| match (i < 6, j < 6) {
+        (true, true) => a[(i, j)],
+        (true, false) => {
+            if j < 6 + n_y {
+                a_cg[(i, j - 6)]
+            } else {
+                0.0
+            }
+        }
+        (false, true) => 0.0,
+        (false, false) => {
+            if i == j {
+                1.0
+            } else {
+                0.0
+            }
+        }
+    })
+}
+
+fn symmetrise(a: &mut Mat<f64>) {
+    super::craig_bampton::symmetrise(a);
+}
