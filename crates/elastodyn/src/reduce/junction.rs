@@ -46,6 +46,7 @@ use std::collections::BTreeMap;
 
 use faer::linalg::solvers::Solve;
 use faer::Mat;
+use rayon::prelude::*;
 
 use super::ReduceError;
 use crate::fe::tri::facet_normal_area;
@@ -188,12 +189,36 @@ impl Transformed {
 }
 
 /// Nodes, weights and facets of one junction before numbering.
-struct Collected {
+pub(crate) struct Collected {
     nodes: Vec<usize>,
     weights: Vec<f64>,
     facet_kind: TriKind,
     facets: Vec<usize>,
     virtual_node: Option<VirtualNode>,
+}
+
+/// A junction condensed to a virtual node at `reference` over the given facets (of kind
+/// `kind`, mesh node indices) of the surface `name`: lumped weights, least-squares RBE3 — the
+/// same construction as a [`JunctionKind::Condensed`] junction, on any facet subset (used for
+/// the patches of full bodies, [`crate::synthesis::full`]).
+pub(crate) fn condensed_facets(
+    mesh: &Mesh,
+    name: &str,
+    kind: TriKind,
+    facets: Vec<usize>,
+    reference: [f64; 3],
+) -> Result<Collected, ReduceError> {
+    if let Some(&node) = facets.iter().find(|&&i| i >= mesh.n_nodes()) {
+        return Err(rbe3_err(name)(Rbe3Error::NodeOutOfRange { node, len: mesh.n_nodes() }));
+    }
+    if facets.is_empty() {
+        return Err(rbe3_err(name)(Rbe3Error::EmptyGroup { group: name.to_string() }));
+    }
+    let (nodes, weights) = lumped_weights(kind, &facets, |a| mesh.nodes[a], name)?;
+    let points: Vec<[f64; 3]> = nodes.iter().map(|&a| mesh.nodes[a]).collect();
+    let vn = virtual_node(&points, &weights, nodes.clone(), Some(reference), Rbe3Form::LeastSquares)
+        .map_err(rbe3_err(name))?;
+    Ok(Collected { nodes, weights, facet_kind: kind, facets, virtual_node: Some(vn) })
 }
 
 fn rbe3_err(junction: &str) -> impl Fn(Rbe3Error) -> ReduceError + '_ {
@@ -367,13 +392,28 @@ pub(crate) fn transform(
     m: &SparseMat,
     junctions: &[JunctionSpec],
 ) -> Result<Transformed, ReduceError> {
-    let n_nodes = mesh.n_nodes();
-    let n_full = 3 * n_nodes;
     if junctions.is_empty() {
         return Err(ReduceError::NoJunctions);
     }
     let collected: Vec<Collected> =
         junctions.iter().map(|j| collect(mesh, j)).collect::<Result<_, _>>()?;
+    transform_collected(mesh, k, m, junctions, collected)
+}
+
+/// [`transform`] with the junctions already collected (`collected[i]` belongs to
+/// `junctions[i]`, whose name and kind label messages and geometry).
+pub(crate) fn transform_collected(
+    mesh: &Mesh,
+    k: &SparseMat,
+    m: &SparseMat,
+    junctions: &[JunctionSpec],
+    collected: Vec<Collected>,
+) -> Result<Transformed, ReduceError> {
+    let n_nodes = mesh.n_nodes();
+    let n_full = 3 * n_nodes;
+    if junctions.is_empty() || junctions.len() != collected.len() {
+        return Err(ReduceError::NoJunctions);
+    }
     // overlap check
     let mut owner: Vec<Option<usize>> = vec![None; n_nodes];
     for (ji, c) in collected.iter().enumerate() {
@@ -541,11 +581,338 @@ pub(crate) fn transform(
     })
 }
 
-/// Per dependent block: kept row → the six `(k, m)` entries `a_{r, d_k}`.
-type CrossMap = BTreeMap<usize, ([f64; 6], [f64; 6])>;
+/// One dependent block's contribution to `Tᵀ A T` over its index set `u` (see [`congruence`]).
+/// The 6-row arrays are stored by row (`t[k][p]` = `T_b[k, u[p]]`) so that a column of the
+/// update is six contiguous axpy's.
+struct BlockUpdate {
+    /// Sorted new indices touched by the block: `supp F_b ∪ S_b`.
+    u: Vec<usize>,
+    /// Whether `u[p]` belongs to the support `S_b` of `T_b`.
+    in_s: Vec<bool>,
+    /// Positions in `u` of the support entries (ascending).
+    s_pos: Vec<usize>,
+    /// `T_b[k, u[p]]` (zero off the support).
+    t: [Vec<f64>; 6],
+    /// `F_b[k, u[p]]` for `K` and for `M`.
+    fk: [Vec<f64>; 6],
+    fm: [Vec<f64>; 6],
+}
+
+impl BlockUpdate {
+    fn col(a: &[Vec<f64>; 6], p: usize) -> [f64; 6] {
+        std::array::from_fn(|k| a[k][p])
+    }
+}
+
+/// `out[i] += Σ_k a[k][i] x[k] + b[k][i] y[k]` (`out.len()` entries).
+fn rank12(out: &mut [f64], a: &[Vec<f64>; 6], x: &[f64; 6], b: &[Vec<f64>; 6], y: &[f64; 6]) {
+    let n = out.len();
+    for k in 0..6 {
+        let (ak, bk, xk, yk) = (&a[k][..n], &b[k][..n], x[k], y[k]);
+        for ((o, &p), &q) in out.iter_mut().zip(ak).zip(bk) {
+            *o += p * xk + q * yk;
+        }
+    }
+}
+
+fn dot6(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
+}
+
+/// Builds block `b`'s update: `F_b = E_b + ½ Σ_{b'} A_{d_b d_b'} T_{b'}`, `E_b[k, r] = A[d_k, r]`
+/// over the kept rows `r` (for `K` and `M`).
+fn block_update(
+    b: usize,
+    dep: &[[usize; 6]],
+    slots: &[Slot],
+    blocks: &[DependentBlock],
+    k: &SparseMat,
+    m: &SparseMat,
+) -> BlockUpdate {
+    let (sym, kv) = k.parts();
+    let mv = m.parts().1;
+    let (col_ptr, row_idx) = (sym.col_ptr(), sym.row_idx());
+    let mut ent: Vec<(usize, usize, f64, f64)> = Vec::new();
+    // (b', A_{d_b d_b'} for K, for M)
+    let mut dd: Vec<(usize, [[f64; 6]; 6], [[f64; 6]; 6])> = Vec::new();
+    for (kk, &f) in dep[b].iter().enumerate() {
+        for p in col_ptr[f]..col_ptr[f + 1] {
+            match slots[row_idx[p]] {
+                Slot::Kept(r) => ent.push((r, kk, kv[p], mv[p])),
+                Slot::Dependent { block: b2, row: k2 } => {
+                    let pos = match dd.iter().position(|e| e.0 == b2) {
+                        Some(pos) => pos,
+                        None => {
+                            dd.push((b2, [[0.0; 6]; 6], [[0.0; 6]; 6]));
+                            dd.len() - 1
+                        }
+                    };
+                    dd[pos].1[kk][k2] += kv[p];
+                    dd[pos].2[kk][k2] += mv[p];
+                }
+            }
+        }
+    }
+    let mut u: Vec<usize> = ent.iter().map(|e| e.0).collect();
+    u.extend_from_slice(&blocks[b].support);
+    for e in &dd {
+        u.extend_from_slice(&blocks[e.0].support);
+    }
+    u.sort_unstable();
+    u.dedup();
+    let pos = |r: usize| u.binary_search(&r).unwrap_or_else(|_| unreachable!("row {r} in u"));
+    let len = u.len();
+    let zeros = || -> [Vec<f64>; 6] { std::array::from_fn(|_| vec![0.0; len]) };
+    let (mut t, mut fk, mut fm) = (zeros(), zeros(), zeros());
+    let mut in_s = vec![false; len];
+    for &(r, kk, a, c) in &ent {
+        let p = pos(r);
+        fk[kk][p] += a;
+        fm[kk][p] += c;
+    }
+    for (b2, a_k, a_m) in &dd {
+        let blk = &blocks[*b2];
+        for (s, &col) in blk.support.iter().enumerate() {
+            let p = pos(col);
+            let ts: [f64; 6] = std::array::from_fn(|k2| blk.t[(k2, s)]);
+            for kk in 0..6 {
+                fk[kk][p] += 0.5 * dot6(&a_k[kk], &ts);
+                fm[kk][p] += 0.5 * dot6(&a_m[kk], &ts);
+            }
+        }
+    }
+    let blk = &blocks[b];
+    for (s, &col) in blk.support.iter().enumerate() {
+        let p = pos(col);
+        in_s[p] = true;
+        for (kk, tk) in t.iter_mut().enumerate() {
+            tk[p] = blk.t[(kk, s)];
+        }
+    }
+    let s_pos = (0..len).filter(|&p| in_s[p]).collect();
+    BlockUpdate { u, in_s, s_pos, t, fk, fm }
+}
+
+/// Reusable per-task buffers of [`congruence`].
+#[derive(Default)]
+struct ColumnBuffers {
+    orig: Vec<(usize, f64, f64)>,
+    rows: Vec<usize>,
+    tmp: Vec<usize>,
+    vk: Vec<f64>,
+    vm: Vec<f64>,
+}
+
+/// `a ← a ∪ b` for sorted, duplicate-free lists.
+fn union_into(a: &mut Vec<usize>, b: impl Iterator<Item = usize>, tmp: &mut Vec<usize>) {
+    tmp.clear();
+    let mut i = 0;
+    for y in b {
+        while i < a.len() && a[i] < y {
+            tmp.push(a[i]);
+            i += 1;
+        }
+        if i < a.len() && a[i] == y {
+            i += 1;
+        }
+        tmp.push(y);
+    }
+    tmp.extend_from_slice(&a[i..]);
+    std::mem::swap(a, tmp);
+}
+
+/// Shared, read-only data of [`congruence`].
+struct Congruence<'a> {
+    k: &'a SparseMat,
+    m: &'a SparseMat,
+    slots: &'a [Slot],
+    /// Full DOF of each new coordinate (`usize::MAX` for virtual DOFs).
+    full_of: Vec<usize>,
+    updates: Vec<BlockUpdate>,
+    /// Per new column: `(block, position in its u)` of the blocks touching it.
+    member: Vec<Vec<(usize, usize)>>,
+}
+
+impl Congruence<'_> {
+    /// Sorted rows of column `j` into `buf.rows`, its original kept entries (sorted) into
+    /// `buf.orig`.
+    fn rows(&self, j: usize, buf: &mut ColumnBuffers) {
+        buf.orig.clear();
+        let f = self.full_of[j];
+        if f != usize::MAX {
+            let (sym, kv) = self.k.parts();
+            let mv = self.m.parts().1;
+            let (col_ptr, row_idx) = (sym.col_ptr(), sym.row_idx());
+            for p in col_ptr[f]..col_ptr[f + 1] {
+                if let Slot::Kept(r) = self.slots[row_idx[p]] {
+                    buf.orig.push((r, kv[p], mv[p]));
+                }
+            }
+            buf.orig.sort_unstable_by_key(|e| e.0);
+        }
+        buf.rows.clear();
+        buf.rows.extend(buf.orig.iter().map(|e| e.0));
+        for &(b, pj) in &self.member[j] {
+            let up = &self.updates[b];
+            if up.in_s[pj] {
+                union_into(&mut buf.rows, up.u.iter().copied(), &mut buf.tmp);
+            } else {
+                union_into(&mut buf.rows, up.s_pos.iter().map(|&p| up.u[p]), &mut buf.tmp);
+            }
+        }
+    }
+
+    /// Values of column `j` (rows already in `buf.rows`, entries of `buf.orig`).
+    fn values(&self, j: usize, buf: &mut ColumnBuffers, out_k: &mut [f64], out_m: &mut [f64]) {
+        let rows = &buf.rows;
+        let mut p = 0;
+        for &(r, a, c) in &buf.orig {
+            while rows[p] != r {
+                p += 1;
+            }
+            out_k[p] += a;
+            out_m[p] += c;
+        }
+        for &(b, pj) in &self.member[j] {
+            let up = &self.updates[b];
+            let tj = BlockUpdate::col(&up.t, pj);
+            let (fkj, fmj) = (BlockUpdate::col(&up.fk, pj), BlockUpdate::col(&up.fm, pj));
+            if up.in_s[pj] && rows.len() == up.u.len() {
+                // The column's rows are exactly `u` (the usual case): accumulate in place.
+                rank12(out_k, &up.fk, &tj, &up.t, &fkj);
+                rank12(out_m, &up.fm, &tj, &up.t, &fmj);
+            } else if up.in_s[pj] {
+                let len = up.u.len();
+                buf.vk.clear();
+                buf.vk.resize(len, 0.0);
+                buf.vm.clear();
+                buf.vm.resize(len, 0.0);
+                rank12(&mut buf.vk, &up.fk, &tj, &up.t, &fkj);
+                rank12(&mut buf.vm, &up.fm, &tj, &up.t, &fmj);
+                let mut p = 0;
+                for (pi, &r) in up.u.iter().enumerate() {
+                    while rows[p] != r {
+                        p += 1;
+                    }
+                    out_k[p] += buf.vk[pi];
+                    out_m[p] += buf.vm[pi];
+                }
+            } else {
+                let mut p = 0;
+                for &pi in &up.s_pos {
+                    let r = up.u[pi];
+                    while rows[p] != r {
+                        p += 1;
+                    }
+                    let (fki, fmi) = (BlockUpdate::col(&up.fk, pi), BlockUpdate::col(&up.fm, pi));
+                    let ti = BlockUpdate::col(&up.t, pi);
+                    out_k[p] += dot6(&fki, &tj) + dot6(&ti, &fkj);
+                    out_m[p] += dot6(&fmi, &tj) + dot6(&ti, &fmj);
+                }
+            }
+        }
+    }
+}
 
 /// `(Tᵀ K T, Tᵀ M T)` with one common pattern (both triangles, sorted rows).
+///
+/// With `P` the kept and `D_b` the six dependent DOFs of block `b` (`u_{D_b} = T_b x`,
+/// `T_b` 6 × n supported on `S_b`), `Tᵀ A T = A_PP + Σ_b (F_bᵀ T_b + T_bᵀ F_b)` with
+/// `F_b = A_{D_b P} + ½ Σ_{b'} A_{D_b D_b'} T_{b'}` (6 × n, supported on the kept neighbours of
+/// `D_b` and the supports of the blocks adjacent to `b`): one symmetric rank-12 update per
+/// block, nonzero on `(supp F_b × S_b) ∪ (S_b × supp F_b)`. Each block's `F_b`, `T_b` are
+/// gathered once into dense `6 × |u_b|` arrays; then every output column is built
+/// independently (in parallel): its sorted rows are the union, by linear merges, of its
+/// original kept rows and the index sets of the blocks touching it, and its values are summed
+/// by walking those sorted lists. Pattern and values are computed in two passes (count, then
+/// fill the final arrays), so no per-entry search, map or intermediate triplet list is needed.
 fn congruence(
+    k: &SparseMat,
+    m: &SparseMat,
+    slots: &[Slot],
+    blocks: &[DependentBlock],
+    n: usize,
+) -> (SparseMat, SparseMat) {
+    let mut full_of = vec![usize::MAX; n];
+    let mut dep = vec![[0usize; 6]; blocks.len()];
+    for (f, s) in slots.iter().enumerate() {
+        match *s {
+            Slot::Kept(j) => full_of[j] = f,
+            Slot::Dependent { block, row } => dep[block][row] = f,
+        }
+    }
+    let updates: Vec<BlockUpdate> = (0..blocks.len())
+        .into_par_iter()
+        .map(|b| block_update(b, &dep, slots, blocks, k, m))
+        .collect();
+    let mut member: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
+    for (b, up) in updates.iter().enumerate() {
+        for (p, &j) in up.u.iter().enumerate() {
+            member[j].push((b, p));
+        }
+    }
+    let c = Congruence { k, m, slots, full_of, updates, member };
+    // Pass 1: column counts.
+    let counts: Vec<usize> = (0..n)
+        .into_par_iter()
+        .map_init(ColumnBuffers::default, |buf, j| {
+            c.rows(j, buf);
+            buf.rows.len()
+        })
+        .collect();
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0usize);
+    for &cnt in &counts {
+        col_ptr.push(col_ptr[col_ptr.len() - 1] + cnt);
+    }
+    let nnz = col_ptr[n];
+    let mut rows = vec![0usize; nnz];
+    let mut kvals = vec![0.0; nnz];
+    let mut mvals = vec![0.0; nnz];
+    // Pass 2: contiguous column ranges balanced by entries, filled in parallel.
+    let tasks = (4 * rayon::current_num_threads()).clamp(1, n.max(1));
+    let mut bounds = vec![0usize];
+    for t in 1..tasks {
+        let target = nnz * t / tasks;
+        let j = col_ptr.partition_point(|&x| x < target).min(n);
+        if j > bounds[bounds.len() - 1] {
+            bounds.push(j);
+        }
+    }
+    bounds.push(n);
+    bounds.dedup();
+    let mut pieces = Vec::with_capacity(bounds.len());
+    let (mut r_rest, mut k_rest, mut m_rest) = (&mut rows[..], &mut kvals[..], &mut mvals[..]);
+    for w in bounds.windows(2) {
+        let len = col_ptr[w[1]] - col_ptr[w[0]];
+        let (r, rr) = std::mem::take(&mut r_rest).split_at_mut(len);
+        let (kk, kr) = std::mem::take(&mut k_rest).split_at_mut(len);
+        let (mm, mr) = std::mem::take(&mut m_rest).split_at_mut(len);
+        pieces.push((w[0]..w[1], r, kk, mm));
+        (r_rest, k_rest, m_rest) = (rr, kr, mr);
+    }
+    pieces.into_par_iter().for_each(|(range, r, kk, mm)| {
+        let mut buf = ColumnBuffers::default();
+        let base = col_ptr[range.start];
+        for j in range {
+            let (lo, hi) = (col_ptr[j] - base, col_ptr[j + 1] - base);
+            c.rows(j, &mut buf);
+            r[lo..hi].copy_from_slice(&buf.rows);
+            c.values(j, &mut buf, &mut kk[lo..hi], &mut mm[lo..hi]);
+        }
+    });
+    let symbolic = faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
+    (SparseMat::new(symbolic.clone(), kvals), SparseMat::new(symbolic, mvals))
+}
+
+/// Per dependent block: kept row → the six `(k, m)` entries `a_{r, d_k}`.
+#[cfg(test)]
+type CrossMap = BTreeMap<usize, ([f64; 6], [f64; 6])>;
+
+/// The straightforward `(Tᵀ K T, Tᵀ M T)` (per-column lists of contributions, sorted and
+/// summed): the reference the fast [`congruence`] is tested against.
+#[cfg(test)]
+fn congruence_reference(
     k: &SparseMat,
     m: &SparseMat,
     slots: &[Slot],
@@ -641,4 +1008,107 @@ fn congruence(
     }
     let symbolic = faer::sparse::SymbolicSparseColMat::new_checked(n, n, new_ptr, None, rows);
     (SparseMat::new(symbolic.clone(), kvals), SparseMat::new(symbolic, mvals))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Instant;
+
+    use super::*;
+    use crate::fe::assembly::{assemble, AssemblyParams};
+    use crate::fe::Material;
+    use crate::mesh::primitive::{box_mesh, BoxParams};
+    use crate::mesh::{SurfaceGroup, TetKind};
+
+    /// The fast [`congruence`] against the plain [`congruence_reference`]: same pattern, values
+    /// equal to round-off (the sums are taken in another order: 1e-13 of the largest entry
+    /// allows ~10³ ulps). Cases: a one-cell TET10 box whose two condensed end faces are
+    /// coupled by the elements (adjacent dependent blocks, so the `A_{D_b D_b'}` terms are
+    /// exercised), and a longer bar with a Surface junction, a condensed end and a condensed
+    /// face (non-monotone numbering).
+    #[test]
+    fn congruence_matches_reference() {
+        let cases: [(&[usize; 3], Vec<JunctionSpec>); 2] = [
+            (&[1, 2, 2], vec![JunctionSpec::condensed("xmin"), JunctionSpec::condensed("xmax")]),
+            (
+                &[4, 2, 2],
+                vec![
+                    JunctionSpec::surface("xmin"),
+                    JunctionSpec::condensed("xmax"),
+                    JunctionSpec {
+                        name: "pad".into(),
+                        kind: JunctionKind::Condensed { reference: Some([0.5, 0.1, -0.3]) },
+                    },
+                ],
+            ),
+        ];
+        for (div, js) in cases {
+            let mut mesh = box_mesh(&BoxParams {
+                size: [1.0, 0.2, 0.2],
+                origin: [0.0; 3],
+                divisions: *div,
+                kind: TetKind::Tet10,
+            })
+            .unwrap();
+            let g = &mesh.groups["zmin"];
+            let pad: Vec<usize> = g
+                .facets
+                .chunks_exact(6)
+                .filter(|f| f.iter().all(|&a| (mesh.nodes[a][0] - 0.5).abs() < 0.3))
+                .flatten()
+                .copied()
+                .collect();
+            mesh.groups.insert("pad".into(), SurfaceGroup::new("pad", TriKind::Tri6, pad));
+            let asm = assemble(&mesh, &Material::default(), &AssemblyParams::default()).unwrap();
+            let tr = transform(&mesh, &asm.k, &asm.m, &js).unwrap();
+            let n = tr.n_interior + tr.n_boundary;
+            let (k0, m0) = congruence_reference(&asm.k, &asm.m, &tr.slots, &tr.blocks, n);
+            for (new, old) in [(&tr.k, &k0), (&tr.m, &m0)] {
+                let (sn, vn) = new.parts();
+                let (so, vo) = old.parts();
+                assert_eq!(sn.col_ptr(), so.col_ptr());
+                assert_eq!(sn.row_idx(), so.row_idx());
+                let scale = vo.iter().fold(0.0f64, |a, &x| a.max(x.abs()));
+                let diff = vn.iter().zip(vo).fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+                assert!(diff <= 1e-13 * scale, "{div:?}: {diff:e} vs {scale:e}");
+            }
+        }
+    }
+
+    /// Timing of the junction transformation on a ~57k-DOF box, condensed end faces, and the
+    /// same with a large (1105-node) condensed bottom face. Run with `--ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn timing_transform() {
+        let mesh = box_mesh(&BoxParams {
+            size: [1.0, 0.25, 0.25],
+            origin: [0.0; 3],
+            divisions: [32, 8, 8],
+            kind: TetKind::Tet10,
+        })
+        .unwrap();
+        let t = Instant::now();
+        let asm = assemble(&mesh, &Material::default(), &AssemblyParams::default()).unwrap();
+        eprintln!("{} DOFs, assemble {:.2} s", 3 * mesh.n_nodes(), t.elapsed().as_secs_f64());
+        for names in [&["xmin", "xmax"][..], &["zmin"][..]] {
+            let js: Vec<JunctionSpec> = names.iter().map(|n| JunctionSpec::condensed(*n)).collect();
+            let t = Instant::now();
+            let tr = transform(&mesh, &asm.k, &asm.m, &js).unwrap();
+            let total = t.elapsed().as_secs_f64();
+            let n = tr.n_interior + tr.n_boundary;
+            let t = Instant::now();
+            let _ = congruence(&asm.k, &asm.m, &tr.slots, &tr.blocks, n);
+            let fast = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let _ = congruence_reference(&asm.k, &asm.m, &tr.slots, &tr.blocks, n);
+            let slow = t.elapsed().as_secs_f64();
+            let sizes: Vec<usize> = tr.geometry.iter().map(|g| g.nodes.len()).collect();
+            eprintln!(
+                "{names:?} ({sizes:?} nodes): transform {total:.3} s (congruence {fast:.3} s, \
+                 reference congruence {slow:.3} s), nnz {} -> {}",
+                asm.k.compute_nnz(),
+                tr.k.compute_nnz()
+            );
+        }
+    }
 }

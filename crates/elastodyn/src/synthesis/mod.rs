@@ -2,5 +2,6 @@
 //! junction surfaces ([`rbe3`]), the body-block description and assembly at a pose
 //! ([`machine`]).
 
+pub mod full;
 pub mod machine;
 pub mod rbe3;

@@ -1,0 +1,669 @@
+//! Full (unreduced) FE body blocks for the reference model of a machine (method.md §4, Eq.
+//! 15–18, and "Prismatic joints"): a part's sparse `k`, `m` (Eq. 1) in the attachment
+//! coordinates of [`super::machine::BodyBlock`].
+//!
+//! Each attachment ties a surface group (or, for a sliding attachment, the group's facets
+//! under the contact patch) to a 6-DOF virtual node at the attachment point by **the same**
+//! relation the reduction uses for a [`crate::reduce::JunctionKind::Condensed`] junction:
+//! lumped nodal weights (facet area / nodes per facet), least-squares RBE3 (Eq. 17–18 as
+//! corrected in method.md §4) with the attachment point as reference, imposed by exact
+//! elimination of six pivoted nodal DOFs, `u = T [u_kept; U_V]`, `K = Tᵀ k T`, `M = Tᵀ m T`
+//! ([`crate::reduce::junction`], whose code this module calls). The full and the reduced
+//! model of a part therefore differ only by the modal truncation: statics through the
+//! attachments agree exactly with a Craig–Bampton model whose junctions are condensed at the
+//! same points (tests).
+//!
+//! **Block coordinates** (the numbering of [`crate::reduce::junction`]): the nodal DOFs `3a + c`
+//! that are not dependent, ascending, then the six virtual DOFs `(ε, ξ)` of each attachment in
+//! the order given (body frame; m, rad). [`BodyBlock::expand`] is the sparse `T`
+//! (`3 n_nodes × n_block`), [`BodyBlock::rigid`] the six rigid motions about the body-frame
+//! origin.
+//!
+//! **Sliding attachments.** The patch centred at `s = â · point` (`â` the normalised axis)
+//! is the set of the group's facets whose centroid `c` has `â · c ∈ [s − L/2, s + L/2]`: the
+//! rule of [`crate::reduce::ReducedComponent::sliding_patch`] (same function, same arithmetic),
+//! so both models select the same nodes and weights. A [`FullBody`] assembles `k`, `m` once;
+//! [`FullBody::block`] redoes only the junction transformation, so a pose with another patch
+//! position costs one transformation (its cost is dominated by the dense fill of each
+//! attachment's surface block: see the timings in `reduce/junction.rs`).
+
+use faer::Mat;
+
+use super::machine::{BlockMatrix, BodyBlock, Expansion};
+use crate::fe::assembly::{assemble, AssemblyError, AssemblyParams};
+use crate::fe::Material;
+use crate::kinematics::Vec3;
+use crate::mesh::{Mesh, MeshError};
+use crate::reduce::junction::{
+    condensed_facets, facets_in_range, transform_collected, unit_axis, Collected, Slot,
+};
+use crate::reduce::{JunctionKind, JunctionSpec, ReduceError};
+use crate::synthesis::rbe3::Rbe3Error;
+use crate::SparseMat;
+
+/// A sliding (prismatic-joint) contact patch moving along a surface.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sliding {
+    /// Sliding direction, body frame (need not be normalised; finite, non-zero).
+    pub axis: Vec3,
+    /// Length `L` of the patch along the axis (m, finite, > 0).
+    pub patch_length: f64,
+}
+
+/// One attachment of a full body: where its virtual node is and which surface it follows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FullAttachment {
+    /// Surface group of the mesh.
+    pub group: String,
+    /// The virtual node's reference point, body frame (m).
+    pub point: Vec3,
+    /// For a sliding attachment: the patch, centred at `â · point`; `None`: the whole group.
+    pub sliding: Option<Sliding>,
+}
+
+/// Errors of [`full_block`] and [`FullBody`].
+#[derive(Debug, thiserror::Error)]
+pub enum SynthesisFullError {
+    /// Mesh-level problem (an unknown group: the message names it and lists the groups).
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    /// Assembly failed.
+    #[error(transparent)]
+    Assembly(#[from] AssemblyError),
+    /// No attachment given.
+    #[error("body `{body}`: a full body block needs at least one attachment")]
+    NoAttachments {
+        /// Body name.
+        body: String,
+    },
+    /// A non-finite attachment point.
+    #[error("body `{body}`, attachment {index} on `{group}`: point {point:?} is not finite")]
+    InvalidPoint {
+        /// Body name.
+        body: String,
+        /// Attachment index.
+        index: usize,
+        /// Group name.
+        group: String,
+        /// The point.
+        point: Vec3,
+    },
+    /// Invalid sliding data, or no facet under the patch.
+    #[error("body `{body}`, sliding attachment {index} on `{group}`: {reason}")]
+    Sliding {
+        /// Body name.
+        body: String,
+        /// Attachment index.
+        index: usize,
+        /// Group name.
+        group: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The virtual node cannot be built (too few or collinear nodes, degenerate facet, …).
+    #[error("body `{body}`, attachment {index} on `{group}`: {source}")]
+    Rbe3 {
+        /// Body name.
+        body: String,
+        /// Attachment index.
+        index: usize,
+        /// Group name.
+        group: String,
+        /// Cause.
+        source: Rbe3Error,
+    },
+    /// Two attachments share a node (their eliminations would conflict).
+    #[error(
+        "body `{body}`: attachments {first} (`{first_group}`) and {second} (`{second_group}`) \
+         share node {tag} (index {node})"
+    )]
+    Overlap {
+        /// Body name.
+        body: String,
+        /// Earlier attachment.
+        first: usize,
+        /// Its group.
+        first_group: String,
+        /// Later attachment.
+        second: usize,
+        /// Its group.
+        second_group: String,
+        /// Node index.
+        node: usize,
+        /// Node tag.
+        tag: u64,
+    },
+    /// Any other failure of the junction transformation.
+    #[error("body `{body}`: {source}")]
+    Transform {
+        /// Body name.
+        body: String,
+        /// Cause.
+        source: ReduceError,
+    },
+}
+
+/// A part's assembled FE model, kept to build its [`BodyBlock`] for any set of attachments
+/// (e.g. a sliding patch at each pose) without re-assembling.
+#[derive(Clone, Debug)]
+pub struct FullBody {
+    name: String,
+    mesh: Mesh,
+    k: SparseMat,
+    m: SparseMat,
+    /// Mass `ρ V` (kg).
+    pub mass: f64,
+    /// Volume (m³).
+    pub volume: f64,
+}
+
+impl FullBody {
+    /// Assembles `k`, `m` of `mesh` (copied into the body).
+    pub fn new(
+        mesh: &Mesh,
+        material: &Material,
+        name: &str,
+        params: &AssemblyParams,
+    ) -> Result<Self, SynthesisFullError> {
+        let asm = assemble(mesh, material, params)?;
+        Ok(FullBody {
+            name: name.to_string(),
+            mesh: mesh.clone(),
+            k: asm.k,
+            m: asm.m,
+            mass: asm.mass,
+            volume: asm.volume,
+        })
+    }
+
+    /// Body name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The mesh.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    /// Nodal DOFs `3 n_nodes`.
+    pub fn n_full(&self) -> usize {
+        3 * self.mesh.n_nodes()
+    }
+
+    /// The facets (mesh node indices, flattened, the group's facet kind) that attachment
+    /// `index` = `a` ties to its virtual node: the whole group, or the facets under the patch.
+    pub fn attachment_facets(
+        &self,
+        index: usize,
+        a: &FullAttachment,
+    ) -> Result<Vec<usize>, SynthesisFullError> {
+        let g = self.mesh.group(&a.group)?;
+        if !a.point.iter().all(|x| x.is_finite()) {
+            return Err(SynthesisFullError::InvalidPoint {
+                body: self.name.clone(),
+                index,
+                group: a.group.clone(),
+                point: a.point,
+            });
+        }
+        let Some(sl) = &a.sliding else { return Ok(g.facets.clone()) };
+        let bad = |reason: String| SynthesisFullError::Sliding {
+            body: self.name.clone(),
+            index,
+            group: a.group.clone(),
+            reason,
+        };
+        let axis = unit_axis(&a.group, sl.axis).map_err(|e| bad(e.to_string()))?;
+        if !(sl.patch_length.is_finite() && sl.patch_length > 0.0) {
+            return Err(bad(format!("patch_length {} must be finite and > 0", sl.patch_length)));
+        }
+        if let Some(&node) = g.facets.iter().find(|&&i| i >= self.mesh.n_nodes()) {
+            return Err(SynthesisFullError::Rbe3 {
+                body: self.name.clone(),
+                index,
+                group: a.group.clone(),
+                source: Rbe3Error::NodeOutOfRange { node, len: self.mesh.n_nodes() },
+            });
+        }
+        let s = axis[0] * a.point[0] + axis[1] * a.point[1] + axis[2] * a.point[2];
+        let half = 0.5 * sl.patch_length;
+        let nn = g.kind.nodes();
+        let facets = facets_in_range(&g.facets, nn, |q| self.mesh.nodes[q], axis, s - half, s + half);
+        if facets.is_empty() {
+            return Err(bad(format!("no facet under the patch at s = {s} m")));
+        }
+        Ok(facets)
+    }
+
+    /// The body block for `attachments` (see the module docs for the coordinates).
+    pub fn block(&self, attachments: &[FullAttachment]) -> Result<BodyBlock, SynthesisFullError> {
+        let body = || self.name.clone();
+        if attachments.is_empty() {
+            return Err(SynthesisFullError::NoAttachments { body: body() });
+        }
+        let mut collected: Vec<Collected> = Vec::with_capacity(attachments.len());
+        let mut owner: Vec<Option<usize>> = vec![None; self.mesh.n_nodes()];
+        for (index, a) in attachments.iter().enumerate() {
+            let facets = self.attachment_facets(index, a)?;
+            let kind = self.mesh.group(&a.group)?.kind;
+            for &node in &facets {
+                match owner[node] {
+                    Some(prev) if prev != index => {
+                        return Err(SynthesisFullError::Overlap {
+                            body: body(),
+                            first: prev,
+                            first_group: attachments[prev].group.clone(),
+                            second: index,
+                            second_group: a.group.clone(),
+                            node,
+                            tag: self.mesh.node_tags.get(node).copied().unwrap_or(node as u64 + 1),
+                        })
+                    }
+                    _ => owner[node] = Some(index),
+                }
+            }
+            let c = condensed_facets(&self.mesh, &a.group, kind, facets, a.point).map_err(
+                |e| match e {
+                    ReduceError::Rbe3 { source, .. } => SynthesisFullError::Rbe3 {
+                        body: body(),
+                        index,
+                        group: a.group.clone(),
+                        source,
+                    },
+                    other => SynthesisFullError::Transform { body: body(), source: other },
+                },
+            )?;
+            collected.push(c);
+        }
+        let specs: Vec<JunctionSpec> = attachments
+            .iter()
+            .map(|a| JunctionSpec {
+                name: a.group.clone(),
+                kind: JunctionKind::Condensed { reference: Some(a.point) },
+            })
+            .collect();
+        let tr = transform_collected(&self.mesh, &self.k, &self.m, &specs, collected).map_err(
+            |e| match e {
+                ReduceError::Rbe3 { junction, source } => {
+                    let index = attachments.iter().position(|a| a.group == junction).unwrap_or(0);
+                    SynthesisFullError::Rbe3 { body: body(), index, group: junction, source }
+                }
+                other => SynthesisFullError::Transform { body: body(), source: other },
+            },
+        )?;
+        let n = tr.n_interior + tr.n_boundary;
+        let att: Vec<[usize; 6]> = tr
+            .geometry
+            .iter()
+            .map(|g| std::array::from_fn(|d| tr.n_interior + g.boundary_offset + d))
+            .collect();
+        // Rigid motions about the origin: node a, direction c: e_c + θ × x_a.
+        let mut rigid = Mat::<f64>::zeros(n, 6);
+        for (f, slot) in tr.slots.iter().enumerate() {
+            if let Slot::Kept(j) = *slot {
+                let (a, c) = (f / 3, f % 3);
+                rigid_row(&mut rigid, j, c, self.mesh.nodes[a]);
+            }
+        }
+        for (dofs, a) in att.iter().zip(attachments) {
+            for c in 0..3 {
+                rigid_row(&mut rigid, dofs[c], c, a.point);
+                rigid[(dofs[3 + c], 3 + c)] = 1.0;
+            }
+        }
+        let expand = expansion(&tr.slots, &tr.blocks, n);
+        Ok(BodyBlock {
+            name: body(),
+            k: BlockMatrix::Sparse(tr.k),
+            m: BlockMatrix::Sparse(tr.m),
+            attachments: att,
+            points: attachments.iter().map(|a| a.point).collect(),
+            rigid,
+            expand: Expansion::Sparse(expand),
+        })
+    }
+}
+
+/// Row `j` of the rigid motions for a translation component `c` at point `x`:
+/// `e_c` and `(θ × x)_c`.
+fn rigid_row(r: &mut Mat<f64>, j: usize, c: usize, x: Vec3) {
+    r[(j, c)] = 1.0;
+    let rot = match c {
+        0 => [0.0, x[2], -x[1]],
+        1 => [-x[2], 0.0, x[0]],
+        _ => [x[1], -x[0], 0.0],
+    };
+    for (k, v) in rot.into_iter().enumerate() {
+        r[(j, 3 + k)] = v;
+    }
+}
+
+/// The sparse `T` (`n_full × n`) of the junction transformation.
+fn expansion(
+    slots: &[Slot],
+    blocks: &[crate::reduce::junction::DependentBlock],
+    n: usize,
+) -> SparseMat {
+    let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for (f, slot) in slots.iter().enumerate() {
+        match *slot {
+            Slot::Kept(j) => cols[j].push((f, 1.0)),
+            Slot::Dependent { block, row } => {
+                let b = &blocks[block];
+                for (s, &j) in b.support.iter().enumerate() {
+                    cols[j].push((f, b.t[(row, s)]));
+                }
+            }
+        }
+    }
+    let mut ptr = Vec::with_capacity(n + 1);
+    ptr.push(0usize);
+    let mut rows = Vec::new();
+    let mut vals = Vec::new();
+    for col in &mut cols {
+        col.sort_unstable_by_key(|e| e.0);
+        for &(r, v) in col.iter() {
+            rows.push(r);
+            vals.push(v);
+        }
+        ptr.push(rows.len());
+    }
+    let sym = faer::sparse::SymbolicSparseColMat::new_checked(slots.len(), n, ptr, None, rows);
+    SparseMat::new(sym, vals)
+}
+
+/// Assembles the part and builds its block for `attachments` in one call (see [`FullBody`] to
+/// build blocks for several attachment sets from one assembly).
+pub fn full_block(
+    mesh: &Mesh,
+    material: &Material,
+    name: &str,
+    attachments: &[FullAttachment],
+    params: &AssemblyParams,
+) -> Result<BodyBlock, SynthesisFullError> {
+    FullBody::new(mesh, material, name, params)?.block(attachments)
+}
+
+#[cfg(test)]
+mod tests {
+    //! References: rigid-body mass properties of a box (`m = ρ l_x l_y l_z`,
+    //! `J_c = m/12 diag(l_y² + l_z², …)`, parallel-axis theorem); Saint-Venant's pure-bending
+    //! solution and Timoshenko's cantilever (Timoshenko & Goodier, *Theory of Elasticity*,
+    //! 3rd ed., 1970, §102; shear coefficient of a rectangle `κ = 10(1+ν)/(12+11ν)`, Cowper,
+    //! *J. Appl. Mech.* 33 (1966) 335–340); exactness of Craig–Bampton statics through its
+    //! boundary (Craig & Bampton, *AIAA J.* 6 (1968) 1313–1319).
+
+    #![allow(clippy::needless_range_loop)]
+
+    use faer::Mat;
+
+    use super::*;
+    use crate::mesh::primitive::{box_mesh, BoxParams};
+    use crate::mesh::{SurfaceGroup, TetKind, TriKind};
+    use crate::reduce::{reduce, ReduceParams};
+    use crate::solve::dense::solve_spd;
+    use crate::solve::sparse::Cholesky;
+
+    fn beam(n: [usize; 3], size: [f64; 3]) -> Mesh {
+        box_mesh(&BoxParams { size, origin: [0.0; 3], divisions: n, kind: TetKind::Tet10 })
+            .expect("valid box")
+    }
+
+    fn att(group: &str, point: Vec3) -> FullAttachment {
+        FullAttachment { group: group.into(), point, sliding: None }
+    }
+
+    fn sparse(b: &BlockMatrix) -> &SparseMat {
+        match b {
+            BlockMatrix::Sparse(s) => s,
+            BlockMatrix::Dense(_) => panic!("full blocks are sparse"),
+        }
+    }
+
+    /// `y = A x` for a sparse `A` and dense `x` (n × k).
+    fn mul(a: &SparseMat, x: &Mat<f64>) -> Mat<f64> {
+        let (sym, v) = a.parts();
+        let mut y = Mat::<f64>::zeros(a.nrows(), x.ncols());
+        for j in 0..a.ncols() {
+            for p in sym.col_ptr()[j]..sym.col_ptr()[j + 1] {
+                let i = sym.row_idx()[p];
+                for c in 0..x.ncols() {
+                    y[(i, c)] += v[p] * x[(j, c)];
+                }
+            }
+        }
+        y
+    }
+
+    /// Static solve of the block with the DOFs `fixed` held at zero and loads `f` (index,
+    /// value): the local solve (the machine assembly is elsewhere).
+    fn solve_fixed(a: &SparseMat, fixed: &[usize], f: &[(usize, f64)]) -> Vec<f64> {
+        let n = a.nrows();
+        let mut map = vec![None; n];
+        let mut next = 0;
+        for i in 0..n {
+            if !fixed.contains(&i) {
+                map[i] = Some(next);
+                next += 1;
+            }
+        }
+        let (sym, v) = a.parts();
+        let mut trip = Vec::new();
+        for j in 0..n {
+            for p in sym.col_ptr()[j]..sym.col_ptr()[j + 1] {
+                if let (Some(r), Some(c)) = (map[sym.row_idx()[p]], map[j]) {
+                    trip.push(faer::sparse::Triplet::new(r, c, v[p]));
+                }
+            }
+        }
+        let k = SparseMat::try_new_from_triplets(next, next, &trip).unwrap();
+        let mut rhs = Mat::<f64>::zeros(next, 1);
+        for &(i, val) in f {
+            rhs[(map[i].unwrap(), 0)] += val;
+        }
+        let u = Cholesky::factor(k.as_ref(), faer::Par::Seq).unwrap().solve(rhs.as_ref()).unwrap();
+        (0..n).map(|i| map[i].map_or(0.0, |r| u[(r, 0)])).collect()
+    }
+
+    // ---- errors --------------------------------------------------------------------------
+
+    #[test]
+    fn errors() {
+        let mut mesh = beam([3, 1, 1], [0.6, 0.2, 0.2]);
+        let mat = Material::default();
+        let p = AssemblyParams::default();
+        let body = FullBody::new(&mesh, &mat, "link", &p).unwrap();
+        // unknown group: named in the message
+        let e = body.block(&[att("nope", [0.0; 3])]).unwrap_err();
+        assert!(matches!(e, SynthesisFullError::Mesh(MeshError::UnknownGroup { .. })), "{e:?}");
+        assert!(e.to_string().contains("`nope`"), "{e}");
+        // no attachment
+        assert!(matches!(body.block(&[]), Err(SynthesisFullError::NoAttachments { .. })));
+        // non-finite point
+        let e = body.block(&[att("xmin", [f64::NAN, 0.0, 0.0])]).unwrap_err();
+        assert!(matches!(e, SynthesisFullError::InvalidPoint { index: 0, .. }), "{e:?}");
+        // overlap: xmin and ymin share an edge
+        let e = body.block(&[att("xmin", [0.0; 3]), att("ymin", [0.3, 0.0, 0.1])]).unwrap_err();
+        assert!(
+            matches!(e, SynthesisFullError::Overlap { first: 0, second: 1, .. }),
+            "{e:?}"
+        );
+        // sliding: bad axis, bad length, empty patch
+        let slide = |axis, patch_length, x| FullAttachment {
+            group: "ymax".into(),
+            point: [x, 0.2, 0.1],
+            sliding: Some(Sliding { axis, patch_length }),
+        };
+        for a in [slide([0.0; 3], 0.2, 0.3), slide([1.0, 0.0, 0.0], -1.0, 0.3)] {
+            let e = body.block(&[att("xmin", [0.0; 3]), a]).unwrap_err();
+            assert!(matches!(e, SynthesisFullError::Sliding { index: 1, .. }), "{e:?}");
+        }
+        let e = body.block(&[att("xmin", [0.0; 3]), slide([1.0, 0.0, 0.0], 0.1, 5.0)]).unwrap_err();
+        assert!(matches!(e, SynthesisFullError::Sliding { index: 1, .. }), "{e:?}");
+        assert!(e.to_string().contains("ymax"), "{e}");
+        // collinear "surface" (a sliver facet along an edge): the group is named
+        let edge: Vec<usize> = (0..mesh.n_nodes())
+            .filter(|&a| mesh.nodes[a][1] == 0.0 && mesh.nodes[a][2] == 0.0)
+            .collect();
+        mesh.groups.insert(
+            "line".into(),
+            SurfaceGroup::new("line", TriKind::Tri3, vec![edge[0], edge[1], edge[2]]),
+        );
+        let body = FullBody::new(&mesh, &mat, "link", &p).unwrap();
+        let e = body.block(&[att("xmax", [0.6, 0.1, 0.1]), att("line", [0.0; 3])]).unwrap_err();
+        assert!(matches!(e, SynthesisFullError::Rbe3 { index: 1, .. }), "{e:?}");
+        assert!(e.to_string().contains("`line`"), "{e}");
+        // three collinear nodes on a non-degenerate-looking facet list: a triangle of
+        // three vertices on one edge has zero area (degenerate facet) or is collinear; both
+        // are reported as Rbe3 errors with the group name (checked above).
+    }
+
+    // ---- invariants ----------------------------------------------------------------------
+
+    /// Rigid motions: `K r = 0` (relative to `‖K‖ ‖r‖`; 1e-10 allows the round-off of
+    /// `Tᵀ k T` with `cond` of the entries ~1e3) and `rᵀ M r` = the box's rigid-body mass
+    /// matrix about the origin (exact integration of the consistent mass on rigid fields;
+    /// 1e-10 relative). One attachment point is off the surface's centroid.
+    #[test]
+    fn rigid_motions_and_mass_properties() {
+        let (lx, ly, lz) = (0.6, 0.2, 0.3);
+        let mesh = beam([3, 1, 2], [lx, ly, lz]);
+        let mat = Material::default();
+        let blk = full_block(
+            &mesh,
+            &mat,
+            "link",
+            &[att("xmin", [0.0, 0.1, 0.15]), att("xmax", [0.7, 0.05, 0.2])],
+            &AssemblyParams::default(),
+        )
+        .unwrap();
+        let (k, m) = (sparse(&blk.k), sparse(&blk.m));
+        assert_eq!(blk.rigid.nrows(), k.nrows());
+        assert_eq!(blk.attachments.len(), 2);
+        let kr = mul(k, &blk.rigid);
+        let k_norm = k.parts().1.iter().fold(0.0f64, |a, &x| a.max(x.abs()));
+        let r_norm = blk.rigid.norm_max();
+        assert!(kr.norm_max() <= 1e-10 * k_norm * r_norm, "{:e}", kr.norm_max() / k_norm);
+        let mr = blk.rigid.transpose() * mul(m, &blk.rigid);
+        let mass = mat.density * lx * ly * lz;
+        let c = [lx / 2.0, ly / 2.0, lz / 2.0];
+        let jc = [
+            mass * (ly * ly + lz * lz) / 12.0,
+            mass * (lx * lx + lz * lz) / 12.0,
+            mass * (lx * lx + ly * ly) / 12.0,
+        ];
+        let c2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+        let mut reference = Mat::<f64>::zeros(6, 6);
+        for i in 0..3 {
+            reference[(i, i)] = mass;
+            for j in 0..3 {
+                let d = if i == j { 1.0 } else { 0.0 };
+                reference[(3 + i, 3 + j)] = d * jc[i] + mass * (d * c2 - c[i] * c[j]);
+            }
+        }
+        // coupling: translation e_i against rotation θ_j: m (e_j × c)_i
+        let cx = [[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]];
+        for i in 0..3 {
+            for j in 0..3 {
+                reference[(i, 3 + j)] = -mass * cx[i][j];
+                reference[(3 + j, i)] = -mass * cx[i][j];
+            }
+        }
+        let scale = mass * (lx * lx);
+        let err = (&mr - &reference).norm_max();
+        assert!(err <= 1e-10 * scale, "{err:e}\n{mr:?}\n{reference:?}");
+        // expansion: T r is the rigid field at every node
+        if let Expansion::Sparse(t) = &blk.expand {
+            let u = mul(t, &blk.rigid);
+            for (a, x) in mesh.nodes.iter().enumerate() {
+                // rotation about z: (−y, x, 0)
+                assert!((u[(3 * a, 5)] + x[1]).abs() < 1e-12);
+                assert!((u[(3 * a + 1, 5)] - x[0]).abs() < 1e-12);
+                assert!((u[(3 * a + 2, 2)] - 1.0).abs() < 1e-12);
+            }
+        } else {
+            panic!("sparse expansion expected");
+        }
+    }
+
+    // ---- statics ---------------------------------------------------------------------------
+
+    /// Cantilever 1.0 × 0.1 × 0.1 m (TET10 10 × 2 × 2), clamped at the virtual node of xmin,
+    /// loaded at the virtual node of xmax (both at the face centres):
+    /// - against the Craig–Bampton model with the same junctions condensed at the same points:
+    ///   statics through the boundary is exact in CB, so the tip responses agree to 1e-8
+    ///   relative (two direct SPD solves, cond ~1e7: ~1e-9 round-off);
+    /// - against beam theory: tip moment `M_z` gives `θ = M L / EI`, `v = M L² / 2EI`
+    ///   (Saint-Venant pure bending, exact in elasticity, its quadratic field is in the TET10
+    ///   space; the error is the lumped (not consistent: Tri6 corners get A/6 instead of 0)
+    ///   RBE3 traction at both ends, whose self-equilibrated part adds local compliance —
+    ///   measured +1.9 % in θ and v alike, i.e. an extra length ~h/5): 3 %; tip force `F_y`
+    ///   gives Timoshenko `v = F L³/3EI + F L/κGA`: 3 % (the same end effects, plus the
+    ///   averaged clamp lets the root section warp, a fraction of the 0.8 % shear term).
+    #[test]
+    fn cantilever_statics() {
+        let (l, h) = (1.0, 0.1);
+        let mesh = beam([10, 2, 2], [l, h, h]);
+        let mat = Material::default();
+        let (p0, p1) = ([0.0, h / 2.0, h / 2.0], [l, h / 2.0, h / 2.0]);
+        let blk = full_block(
+            &mesh,
+            &mat,
+            "beam",
+            &[att("xmin", p0), att("xmax", p1)],
+            &AssemblyParams::default(),
+        )
+        .unwrap();
+        let red = reduce(
+            &mesh,
+            &mat,
+            &[
+                JunctionSpec {
+                    name: "xmin".into(),
+                    kind: JunctionKind::Condensed { reference: Some(p0) },
+                },
+                JunctionSpec {
+                    name: "xmax".into(),
+                    kind: JunctionKind::Condensed { reference: Some(p1) },
+                },
+            ],
+            &ReduceParams { modes: 5, ..ReduceParams::default() },
+        )
+        .unwrap();
+        let k = sparse(&blk.k);
+        let (a0, a1) = (blk.attachments[0], blk.attachments[1]);
+        let ei = mat.youngs * h.powi(4) / 12.0;
+        let g = mat.youngs / (2.0 * (1.0 + mat.poisson));
+        let kappa = 10.0 * (1.0 + mat.poisson) / (12.0 + 11.0 * mat.poisson);
+        let load = [300.0, -1000.0, 500.0, 40.0, -25.0, 60.0];
+        // full vs reduced, general load
+        let u = solve_fixed(k, &a0, &(0..6).map(|d| (a1[d], load[d])).collect::<Vec<_>>());
+        let free: Vec<usize> = (6..red.n_reduced()).collect();
+        let kr = Mat::<f64>::from_fn(free.len(), free.len(), |i, j| red.k_r[(free[i], free[j])]);
+        let mut rhs = Mat::<f64>::zeros(free.len(), 1);
+        for d in 0..6 {
+            rhs[(d, 0)] = load[d];
+        }
+        let ur = solve_spd(kr.as_ref(), rhs.as_ref()).unwrap();
+        for (lo, hi) in [(0, 3), (3, 6)] {
+            let nf: f64 = (lo..hi).map(|d| u[a1[d]].powi(2)).sum::<f64>().sqrt();
+            let ne: f64 = (lo..hi).map(|d| (u[a1[d]] - ur[(d, 0)]).powi(2)).sum::<f64>().sqrt();
+            assert!(ne <= 1e-8 * nf, "full vs CB: {:e}", ne / nf);
+        }
+        // pure bending
+        let m = 1000.0;
+        let u = solve_fixed(k, &a0, &[(a1[5], m)]);
+        let (theta, v) = (u[a1[5]], u[a1[1]]);
+        let (theta_ref, v_ref) = (m * l / ei, m * l * l / (2.0 * ei));
+        eprintln!("pure bending: θ rel {:.2e}, v rel {:.2e}", theta / theta_ref - 1.0, v / v_ref - 1.0);
+        assert!((theta / theta_ref - 1.0).abs() < 3e-2);
+        assert!((v / v_ref - 1.0).abs() < 3e-2);
+        // tip force
+        let f = 1000.0;
+        let u = solve_fixed(k, &a0, &[(a1[1], f)]);
+        let v_ref = f * l.powi(3) / (3.0 * ei) + f * l / (kappa * g * h * h);
+        eprintln!("tip force: v rel {:.2e}", u[a1[1]] / v_ref - 1.0);
+        assert!((u[a1[1]] / v_ref - 1.0).abs() < 3e-2);
+    }
+}
