@@ -36,6 +36,14 @@
 //! Cholesky and the shift-invert Lanczos. A Lagrange-multiplier (augmented) form would make
 //! `k_ii` indefinite, and a penalty would be inexact.
 //!
+//! The dense fill is inherent in the exact elimination; it is assembled as one symmetric
+//! rank-12 update per junction, column by column in parallel (see `congruence`). Measured
+//! (`tests::timing_transform`, shared 2-core machine at load ≈ 4, so ~2× pessimistic):
+//! 56 355-DOF TET10 box, condensed end faces (2 × 289 nodes): 0.26 s against 0.65 s for the
+//! previous per-entry list/sort version; a condensed 1105-node face (nnz 4.5 M → 17.7 M):
+//! 0.74 s against 1.40 s. The remaining cost is mostly first-touch page faults of the output
+//! arrays and the sorted merges of the column patterns.
+//!
 //! # New numbering
 //! Generalized coordinates are numbered **interior first** (the full DOFs `3a + c` that are
 //! neither on a Surface/Sliding junction nor dependent, ascending), then the **boundary** DOFs
@@ -216,8 +224,9 @@ pub(crate) fn condensed_facets(
     }
     let (nodes, weights) = lumped_weights(kind, &facets, |a| mesh.nodes[a], name)?;
     let points: Vec<[f64; 3]> = nodes.iter().map(|&a| mesh.nodes[a]).collect();
-    let vn = virtual_node(&points, &weights, nodes.clone(), Some(reference), Rbe3Form::LeastSquares)
-        .map_err(rbe3_err(name))?;
+    let vn =
+        virtual_node(&points, &weights, nodes.clone(), Some(reference), Rbe3Form::LeastSquares)
+            .map_err(rbe3_err(name))?;
     Ok(Collected { nodes, weights, facet_kind: kind, facets, virtual_node: Some(vn) })
 }
 
@@ -615,6 +624,9 @@ fn rank12(out: &mut [f64], a: &[Vec<f64>; 6], x: &[f64; 6], b: &[Vec<f64>; 6], y
     }
 }
 
+/// A 6 × 6 block `A_{D_b D_b'}` (row-major).
+type Block6 = [[f64; 6]; 6];
+
 fn dot6(a: &[f64; 6], b: &[f64; 6]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
 }
@@ -634,7 +646,7 @@ fn block_update(
     let (col_ptr, row_idx) = (sym.col_ptr(), sym.row_idx());
     let mut ent: Vec<(usize, usize, f64, f64)> = Vec::new();
     // (b', A_{d_b d_b'} for K, for M)
-    let mut dd: Vec<(usize, [[f64; 6]; 6], [[f64; 6]; 6])> = Vec::new();
+    let mut dd: Vec<(usize, Block6, Block6)> = Vec::new();
     for (kk, &f) in dep[b].iter().enumerate() {
         for p in col_ptr[f]..col_ptr[f + 1] {
             match slots[row_idx[p]] {

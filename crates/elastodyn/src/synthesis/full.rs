@@ -229,7 +229,8 @@ impl FullBody {
         let s = axis[0] * a.point[0] + axis[1] * a.point[1] + axis[2] * a.point[2];
         let half = 0.5 * sl.patch_length;
         let nn = g.kind.nodes();
-        let facets = facets_in_range(&g.facets, nn, |q| self.mesh.nodes[q], axis, s - half, s + half);
+        let facets =
+            facets_in_range(&g.facets, nn, |q| self.mesh.nodes[q], axis, s - half, s + half);
         if facets.is_empty() {
             return Err(bad(format!("no facet under the patch at s = {s} m")));
         }
@@ -263,17 +264,18 @@ impl FullBody {
                     _ => owner[node] = Some(index),
                 }
             }
-            let c = condensed_facets(&self.mesh, &a.group, kind, facets, a.point).map_err(
-                |e| match e {
-                    ReduceError::Rbe3 { source, .. } => SynthesisFullError::Rbe3 {
-                        body: body(),
-                        index,
-                        group: a.group.clone(),
-                        source,
+            let c =
+                condensed_facets(&self.mesh, &a.group, kind, facets, a.point).map_err(
+                    |e| match e {
+                        ReduceError::Rbe3 { source, .. } => SynthesisFullError::Rbe3 {
+                            body: body(),
+                            index,
+                            group: a.group.clone(),
+                            source,
+                        },
+                        other => SynthesisFullError::Transform { body: body(), source: other },
                     },
-                    other => SynthesisFullError::Transform { body: body(), source: other },
-                },
-            )?;
+                )?;
             collected.push(c);
         }
         let specs: Vec<JunctionSpec> = attachments
@@ -283,15 +285,17 @@ impl FullBody {
                 kind: JunctionKind::Condensed { reference: Some(a.point) },
             })
             .collect();
-        let tr = transform_collected(&self.mesh, &self.k, &self.m, &specs, collected).map_err(
-            |e| match e {
-                ReduceError::Rbe3 { junction, source } => {
-                    let index = attachments.iter().position(|a| a.group == junction).unwrap_or(0);
-                    SynthesisFullError::Rbe3 { body: body(), index, group: junction, source }
+        let tr =
+            transform_collected(&self.mesh, &self.k, &self.m, &specs, collected).map_err(|e| {
+                match e {
+                    ReduceError::Rbe3 { junction, source } => {
+                        let index =
+                            attachments.iter().position(|a| a.group == junction).unwrap_or(0);
+                        SynthesisFullError::Rbe3 { body: body(), index, group: junction, source }
+                    }
+                    other => SynthesisFullError::Transform { body: body(), source: other },
                 }
-                other => SynthesisFullError::Transform { body: body(), source: other },
-            },
-        )?;
+            })?;
         let n = tr.n_interior + tr.n_boundary;
         let att: Vec<[usize; 6]> = tr
             .geometry
@@ -485,10 +489,7 @@ mod tests {
         assert!(matches!(e, SynthesisFullError::InvalidPoint { index: 0, .. }), "{e:?}");
         // overlap: xmin and ymin share an edge
         let e = body.block(&[att("xmin", [0.0; 3]), att("ymin", [0.3, 0.0, 0.1])]).unwrap_err();
-        assert!(
-            matches!(e, SynthesisFullError::Overlap { first: 0, second: 1, .. }),
-            "{e:?}"
-        );
+        assert!(matches!(e, SynthesisFullError::Overlap { first: 0, second: 1, .. }), "{e:?}");
         // sliding: bad axis, bad length, empty patch
         let slide = |axis, patch_length, x| FullAttachment {
             group: "ymax".into(),
@@ -514,9 +515,6 @@ mod tests {
         let e = body.block(&[att("xmax", [0.6, 0.1, 0.1]), att("line", [0.0; 3])]).unwrap_err();
         assert!(matches!(e, SynthesisFullError::Rbe3 { index: 1, .. }), "{e:?}");
         assert!(e.to_string().contains("`line`"), "{e}");
-        // three collinear nodes on a non-degenerate-looking facet list: a triangle of
-        // three vertices on one edge has zero area (degenerate facet) or is collinear; both
-        // are reported as Rbe3 errors with the group name (checked above).
     }
 
     // ---- invariants ----------------------------------------------------------------------
@@ -656,7 +654,11 @@ mod tests {
         let u = solve_fixed(k, &a0, &[(a1[5], m)]);
         let (theta, v) = (u[a1[5]], u[a1[1]]);
         let (theta_ref, v_ref) = (m * l / ei, m * l * l / (2.0 * ei));
-        eprintln!("pure bending: θ rel {:.2e}, v rel {:.2e}", theta / theta_ref - 1.0, v / v_ref - 1.0);
+        eprintln!(
+            "pure bending: θ rel {:.2e}, v rel {:.2e}",
+            theta / theta_ref - 1.0,
+            v / v_ref - 1.0
+        );
         assert!((theta / theta_ref - 1.0).abs() < 3e-2);
         assert!((v / v_ref - 1.0).abs() < 3e-2);
         // tip force
@@ -665,5 +667,100 @@ mod tests {
         let v_ref = f * l.powi(3) / (3.0 * ei) + f * l / (kappa * g * h * h);
         eprintln!("tip force: v rel {:.2e}", u[a1[1]] / v_ref - 1.0);
         assert!((u[a1[1]] / v_ref - 1.0).abs() < 3e-2);
+    }
+
+    // ---- sliding -------------------------------------------------------------------------
+
+    /// Sliding patch on the top face of a cantilever 1.6 × 0.2 × 0.2 m (xmin condensed and
+    /// clamped), patch length 0.3 m at s = 0.5 and 1.2 m:
+    /// - the facet selection equals the reduced model's (`sliding_patch` with the same
+    ///   reference): the same nodes (both call `facets_in_range` on the same coordinates);
+    /// - the patch's virtual-node response equals the CB model's with the strip kept (statics
+    ///   through boundary DOFs is exact in CB; load `C_Vᵀ f`): 1e-8 relative;
+    /// - the vertical compliance grows with the distance from the clamp as Timoshenko's
+    ///   cantilever under a point load at `a` (`a³/3EI + a/κGA`) within 15 % — the load is a
+    ///   0.3 m patch on the top surface, not a point on the axis, and its virtual node is the
+    ///   patch's rigid fit (a local, mesh-level effect that this coarse mesh does not resolve).
+    #[test]
+    fn sliding_patch_positions() {
+        let (l, h) = (1.6, 0.2);
+        let mesh = beam([8, 2, 2], [l, h, h]);
+        let mat = Material::default();
+        let body = FullBody::new(&mesh, &mat, "column", &AssemblyParams::default()).unwrap();
+        let p0 = [0.0, h / 2.0, h / 2.0];
+        let (axis, patch_length) = ([2.0, 0.0, 0.0], 0.3);
+        let red = reduce(
+            &mesh,
+            &mat,
+            &[
+                JunctionSpec {
+                    name: "xmin".into(),
+                    kind: JunctionKind::Condensed { reference: Some(p0) },
+                },
+                JunctionSpec {
+                    name: "ymax".into(),
+                    kind: JunctionKind::Sliding { axis, patch_length, stroke: (0.5, 1.2) },
+                },
+            ],
+            &ReduceParams { modes: 4, ..ReduceParams::default() },
+        )
+        .unwrap();
+        let ei = mat.youngs * h.powi(4) / 12.0;
+        let g = mat.youngs / (2.0 * (1.0 + mat.poisson));
+        let kappa = 10.0 * (1.0 + mat.poisson) / (12.0 + 11.0 * mat.poisson);
+        let load = [300.0, -1000.0, 500.0, 40.0, -25.0, 60.0];
+        let mut compliance = Vec::new();
+        for s in [0.5, 1.2] {
+            let point = [s, h, h / 2.0];
+            let slide = FullAttachment {
+                group: "ymax".into(),
+                point,
+                sliding: Some(Sliding { axis, patch_length }),
+            };
+            let blk = body.block(&[att("xmin", p0), slide.clone()]).unwrap();
+            // same facets, nodes and weights as the reduced model's patch
+            let (vn, index) = red.sliding_patch(1, s, Some(point)).unwrap();
+            let facets = body.attachment_facets(1, &slide).unwrap();
+            let mut nodes = facets;
+            nodes.sort_unstable();
+            nodes.dedup();
+            assert_eq!(nodes, vn.nodes);
+            // full block response at the patch's virtual node
+            let k = sparse(&blk.k);
+            let (a0, a1) = (blk.attachments[0], blk.attachments[1]);
+            let u = solve_fixed(k, &a0, &(0..6).map(|d| (a1[d], load[d])).collect::<Vec<_>>());
+            // reduced: xmin virtual node fixed, C_Vᵀ f on the strip DOFs, U_V = C_V u_b
+            let forces = vn.distribute(load);
+            let free: Vec<usize> = (6..red.n_reduced()).collect();
+            let kr =
+                Mat::<f64>::from_fn(free.len(), free.len(), |i, j| red.k_r[(free[i], free[j])]);
+            let mut rhs = Mat::<f64>::zeros(free.len(), 1);
+            for (&i, fq) in index.iter().zip(&forces) {
+                for d in 0..3 {
+                    rhs[(i + d - 6, 0)] += fq[d];
+                }
+            }
+            let ur = solve_spd(kr.as_ref(), rhs.as_ref()).unwrap();
+            let ub: Vec<[f64; 3]> =
+                index.iter().map(|&i| std::array::from_fn(|d| ur[(i + d - 6, 0)])).collect();
+            let uv = vn.apply(&ub).unwrap();
+            for (lo, hi) in [(0, 3), (3, 6)] {
+                let nf: f64 = (lo..hi).map(|d| u[a1[d]].powi(2)).sum::<f64>().sqrt();
+                let ne: f64 = (lo..hi).map(|d| (u[a1[d]] - uv[d]).powi(2)).sum::<f64>().sqrt();
+                assert!(ne <= 1e-8 * nf, "s = {s}: full vs CB {:e}", ne / nf);
+            }
+            let u = solve_fixed(k, &a0, &[(a1[1], 1.0)]);
+            let reference = s.powi(3) / (3.0 * ei) + s / (kappa * g * h * h);
+            eprintln!(
+                "patch at s = {s}: {} nodes, v/F = {:.4e} m/N, Timoshenko {:.4e} ({:+.1} %)",
+                vn.n_nodes(),
+                u[a1[1]],
+                reference,
+                100.0 * (u[a1[1]] / reference - 1.0)
+            );
+            assert!((u[a1[1]] / reference - 1.0).abs() < 0.15);
+            compliance.push(u[a1[1]]);
+        }
+        assert!(compliance[1] > 5.0 * compliance[0]);
     }
 }
