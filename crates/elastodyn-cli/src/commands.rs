@@ -11,8 +11,8 @@ use serde_json::json;
 use elastodyn::analysis::{self, Constraint, ModalParams, SurfaceLoad};
 use elastodyn::fe::Material;
 use elastodyn::io::vtu;
-use elastodyn::mesh::primitive::{box_mesh, hollow_cylinder, BoxParams, CylinderParams};
-use elastodyn::mesh::{gmsh, Mesh, TetKind};
+use elastodyn::mesh::primitive::Primitive;
+use elastodyn::mesh::{gmsh, Mesh};
 
 /// Elastodynamics of solid parts and parallel kinematic machines.
 #[derive(Parser, Debug)]
@@ -148,33 +148,8 @@ pub fn parse_list<const N: usize, T: std::str::FromStr>(text: &str, what: &str) 
 }
 
 fn read_mesh(spec: &str, scale: f64) -> Result<Mesh> {
-    if let Some(rest) = spec.strip_prefix("box:") {
-        let (size, div) = rest.split_once(':').context("box: expected box:LX,LY,LZ:NX,NY,NZ")?;
-        let size: [f64; 3] = parse_list(size, "box size")?;
-        let divisions: [usize; 3] = parse_list(div, "box divisions")?;
-        let p = BoxParams {
-            size: size.map(|v| v * scale),
-            origin: [0.0; 3],
-            divisions,
-            kind: TetKind::Tet10,
-        };
-        return Ok(box_mesh(&p)?);
-    }
-    if let Some(rest) = spec.strip_prefix("tube:") {
-        let (size, div) = rest.split_once(':').context("tube: expected tube:RI,RO,L:NR,NC,NZ")?;
-        let [ri, ro, l]: [f64; 3] = parse_list(size, "tube size")?;
-        let [nr, nc, nz]: [usize; 3] = parse_list(div, "tube divisions")?;
-        let p = CylinderParams {
-            inner_radius: ri * scale,
-            outer_radius: ro * scale,
-            length: l * scale,
-            origin: [0.0; 3],
-            n_radial: nr,
-            n_circumferential: nc,
-            n_axial: nz,
-            kind: TetKind::Tet10,
-        };
-        return Ok(hollow_cylinder(&p)?);
+    if Primitive::is_spec(spec) {
+        return Ok(Primitive::parse(spec, scale)?.mesh()?);
     }
     Ok(gmsh::read_msh(Path::new(spec), scale)?)
 }

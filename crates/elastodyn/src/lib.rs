@@ -16,6 +16,7 @@
 //! - [`joint`]: joint substructures (serial chains of virtual springs, Eq. 12–14);
 //! - [`kinematics`]: rigid transforms, pose solver, TriMule inverse kinematics;
 //! - [`synthesis`]: virtual nodes (RBE3, Eq. 16–18) and assembly at a pose;
+//! - [`model`]: the machine model file (TOML) → a validated [`model::Model`], errors with file and line;
 //! - [`io`]: VTU output for ParaView.
 //!
 //! Units are SI throughout (m, kg, s, N, Pa); inputs in mm are converted at the edge.
@@ -26,6 +27,7 @@ pub mod io;
 pub mod joint;
 pub mod kinematics;
 pub mod mesh;
+pub mod model;
 pub mod reduce;
 pub mod solve;
 pub mod synthesis;

@@ -196,6 +196,112 @@ pub fn hollow_cylinder(p: &CylinderParams) -> Result<Mesh, MeshError> {
     Ok(lat.build(map, &faces))
 }
 
+/// A primitive given by a one-line text spec (as in model files and on the command line):
+/// `box:LX,LY,LZ:NX,NY,NZ` (box `[0, L]`, cells per axis) or `tube:RI,RO,L:NR,NC,NZ` (hollow
+/// cylinder about z from `z = 0`, cells through the wall, around, along). Lengths are in the
+/// unit given to [`Primitive::parse`]; elements are TET10.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Primitive {
+    /// A box meshed by [`box_mesh`].
+    Box(BoxParams),
+    /// A hollow cylinder meshed by [`hollow_cylinder`].
+    Tube(CylinderParams),
+}
+
+/// Surface group names of a box (see [`box_mesh`]).
+pub const BOX_GROUPS: [&str; 6] = ["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"];
+/// Surface group names of a hollow cylinder (see [`hollow_cylinder`]).
+pub const TUBE_GROUPS: [&str; 4] = ["inner", "outer", "zmin", "zmax"];
+
+impl Primitive {
+    /// Whether `spec` names a primitive (starts with `box:` or `tube:`), as opposed to a file.
+    pub fn is_spec(spec: &str) -> bool {
+        spec.starts_with("box:") || spec.starts_with("tube:")
+    }
+
+    /// Parses and validates a spec; `scale` converts its lengths to metres (1e-3 for mm).
+    /// Errors: [`MeshError::InvalidPrimitive`] naming the part of the spec that is wrong.
+    pub fn parse(spec: &str, scale: f64) -> Result<Self, MeshError> {
+        positive("primitive length scale", scale)?;
+        let (kind, rest) = spec.split_once(':').ok_or_else(|| {
+            invalid(format!(
+                "`{spec}`: expected `box:LX,LY,LZ:NX,NY,NZ` or `tube:RI,RO,L:NR,NC,NZ`"
+            ))
+        })?;
+        let (sizes, cells) = rest.split_once(':').ok_or_else(|| {
+            invalid(format!("`{spec}`: expected SIZES:DIVISIONS after `{kind}:`"))
+        })?;
+        let sizes: [f64; 3] = parse_list(sizes, spec, "sizes")?;
+        let cells: [usize; 3] = parse_list(cells, spec, "divisions")?;
+        let p = match kind {
+            "box" => Primitive::Box(BoxParams {
+                size: sizes.map(|v| v * scale),
+                origin: [0.0; 3],
+                divisions: cells,
+                kind: TetKind::Tet10,
+            }),
+            "tube" => Primitive::Tube(CylinderParams {
+                inner_radius: sizes[0] * scale,
+                outer_radius: sizes[1] * scale,
+                length: sizes[2] * scale,
+                origin: [0.0; 3],
+                n_radial: cells[0],
+                n_circumferential: cells[1],
+                n_axial: cells[2],
+                kind: TetKind::Tet10,
+            }),
+            other => {
+                return Err(invalid(format!(
+                    "`{spec}`: unknown primitive `{other}` (expected `box` or `tube`)"
+                )))
+            }
+        };
+        match &p {
+            Primitive::Box(b) => b.validate()?,
+            Primitive::Tube(t) => t.validate()?,
+        }
+        Ok(p)
+    }
+
+    /// Names of the surface groups the mesh will have.
+    pub fn group_names(&self) -> &'static [&'static str] {
+        match self {
+            Primitive::Box(_) => &BOX_GROUPS,
+            Primitive::Tube(_) => &TUBE_GROUPS,
+        }
+    }
+
+    /// Builds the mesh.
+    pub fn mesh(&self) -> Result<Mesh, MeshError> {
+        match self {
+            Primitive::Box(b) => box_mesh(b),
+            Primitive::Tube(t) => hollow_cylinder(t),
+        }
+    }
+}
+
+fn parse_list<const N: usize, T: std::str::FromStr>(
+    text: &str,
+    spec: &str,
+    what: &str,
+) -> Result<[T; N], MeshError> {
+    let items: Vec<&str> = text.split(',').map(str::trim).collect();
+    if items.len() != N {
+        return Err(invalid(format!(
+            "`{spec}`: expected {N} comma-separated {what}, got `{text}`"
+        )));
+    }
+    let mut out = Vec::with_capacity(N);
+    for item in items {
+        out.push(
+            item.parse::<T>().map_err(|_| {
+                invalid(format!("`{spec}`: {what}: `{item}` is not a valid number"))
+            })?,
+        );
+    }
+    out.try_into().map_err(|_| invalid(format!("`{spec}`: wrong number of {what}")))
+}
+
 fn invalid(msg: String) -> MeshError {
     MeshError::InvalidPrimitive(msg)
 }
@@ -439,6 +545,41 @@ mod tests {
     }
 
     // ---------------------------------------------------------------- error cases
+
+    #[test]
+    fn primitive_spec_parses_and_rejects() {
+        for (spec, needle) in [
+            ("box:1,2", "expected SIZES:DIVISIONS"),
+            ("box:1,2:3,3,3", "expected 3 comma-separated sizes"),
+            ("box:1,2,x:3,3,3", "`x` is not a valid number"),
+            ("box:1,2,3:3,-3,3", "`-3` is not a valid number"),
+            ("cone:1,2,3:1,1,1", "unknown primitive `cone`"),
+            ("box:1,0,3:1,1,1", "box size along y"),
+            ("tube:2,1,3:1,8,1", "inner"),
+            ("nothing", "expected `box:"),
+        ] {
+            assert_invalid(Primitive::parse(spec, 1.0), needle);
+        }
+        assert!(
+            Primitive::is_spec("box:1")
+                && Primitive::is_spec("tube:")
+                && !Primitive::is_spec("a.msh")
+        );
+        // Scale applies to lengths only: 100 mm = 0.1 m exactly representable after scaling
+        // within one rounding (1e-15 relative).
+        let Primitive::Box(b) = Primitive::parse("box: 100, 20,30 :4,1,2", 1e-3).unwrap() else {
+            panic!("box expected")
+        };
+        assert!((b.size[0] - 0.1).abs() < 1e-15 && (b.size[2] - 0.03).abs() < 1e-15);
+        assert_eq!(b.divisions, [4, 1, 2]);
+        let t = Primitive::parse("tube:10,20,100:1,8,2", 1e-3).unwrap();
+        assert_eq!(t.group_names(), &TUBE_GROUPS);
+        let Primitive::Tube(c) = &t else { panic!("tube expected") };
+        assert_eq!((c.n_radial, c.n_circumferential, c.n_axial), (1, 8, 2));
+        let m = t.mesh().unwrap();
+        // TET10 node count (2nr+1)(2nθ)(2nz+1) = 3·16·5 (hollow_cylinder doc).
+        assert_eq!(m.n_nodes(), 240);
+    }
 
     #[test]
     fn box_rejects_bad_input() {
