@@ -94,21 +94,23 @@ struct JunctionDraft {
 
 /// Names seen so far in one namespace, with their lines.
 struct Names {
-    what: String,
+    what: &'static str,
+    scope: String,
     seen: HashMap<String, usize>,
 }
 
 impl Names {
-    fn new(what: impl Into<String>) -> Self {
-        Names { what: what.into(), seen: HashMap::new() }
+    fn new(what: &'static str, scope: String) -> Self {
+        Names { what, scope, seen: HashMap::new() }
     }
 
     fn add(&mut self, v: &Val, name: &str) -> Result<(), ModelError> {
         let line = v.src.line_col(v.span.start).0;
         if let Some(&first_line) = self.seen.get(name) {
             return Err(v.err(Problem::Duplicate {
-                what: self.what.clone(),
+                what: self.what,
                 name: name.to_string(),
+                scope: self.scope.clone(),
                 first_line,
             }));
         }
@@ -146,9 +148,10 @@ fn unit_vector(v: &Val) -> Result<Vec3, ModelError> {
     Ok(scale(1.0 / n, a))
 }
 
-/// A point: three numbers in file units, returned in metres.
-fn point(v: &Val, s: f64) -> Result<Vec3, ModelError> {
-    Ok(v.fixed::<3>()?.map(|x| x * s))
+/// A point: three numbers in file units, returned in metres (`per_m` units per metre; the
+/// division makes `50 mm` the same double as `0.05 m`).
+fn point(v: &Val, per_m: f64) -> Result<Vec3, ModelError> {
+    Ok(v.fixed::<3>()?.map(|x| x / per_m))
 }
 
 /// `b` made exactly perpendicular to the unit `a` and normalised, after checking
@@ -173,13 +176,13 @@ fn positive(v: &Val) -> Result<f64, ModelError> {
     }
 }
 
-/// An ordered pair `[min, max]`.
-fn interval(v: &Val, s: f64) -> Result<(f64, f64), ModelError> {
+/// An ordered pair `[min, max]`, converted by `conv`.
+fn interval(v: &Val, conv: impl Fn(f64) -> f64) -> Result<(f64, f64), ModelError> {
     let [lo, hi] = v.fixed::<2>()?;
     if lo > hi {
         return Err(v.err(Problem::Invalid(format!("[min, max] with min > max: [{lo}, {hi}]"))));
     }
-    Ok((lo * s, hi * s))
+    Ok((conv(lo), conv(hi)))
 }
 
 fn choice_side(v: &Val) -> Result<Side, ModelError> {
@@ -215,7 +218,7 @@ impl Loader<'_> {
             "mm" => LengthUnit::Mm,
             _ => LengthUnit::M,
         };
-        let s = units.scale();
+        let s = units.per_metre();
         let materials = self.materials(root)?;
         let mut bodies = self.bodies(root, s, units, &materials)?;
         let joints = self.joints(root, s, &mut bodies)?;
@@ -259,7 +262,7 @@ impl Loader<'_> {
     }
 
     fn materials(&self, root: &Tab) -> Result<Vec<NamedMaterial>, ModelError> {
-        let mut names = Names::new("material");
+        let mut names = Names::new("material", String::new());
         let mut out = Vec::new();
         for t in root.req("material")?.tables(MATERIAL_KEYS)? {
             let nv = t.req("name")?;
@@ -290,7 +293,7 @@ impl Loader<'_> {
         units: LengthUnit,
         materials: &[NamedMaterial],
     ) -> Result<Vec<BodyDraft>, ModelError> {
-        let mut names = Names::new("body");
+        let mut names = Names::new("body", String::new());
         let material_names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
         let mut out = Vec::new();
         for t in root.req("body")?.tables(BODY_KEYS)? {
@@ -409,7 +412,7 @@ impl Loader<'_> {
     ) -> Result<Vec<JunctionDraft>, ModelError> {
         let mut out = Vec::new();
         let Some(list) = t.get("junction") else { return Ok(out) };
-        let mut names = Names::new(format!("junction of body `{body}`"));
+        let mut names = Names::new("junction", format!(" in body `{body}`"));
         for j in list.tables(JUNCTION_KEYS)? {
             let nv = j.req("name")?;
             let name = nv.name()?;
@@ -433,8 +436,8 @@ impl Loader<'_> {
                 "condensed" => (JunctionKind::Condensed { reference: None }, false),
                 _ => {
                     let axis = unit_vector(&j.req("axis")?)?;
-                    let patch_length = positive(&j.req("patch_length")?)? * s;
-                    let stroke = j.get("stroke").map(|v| interval(&v, s)).transpose()?;
+                    let patch_length = positive(&j.req("patch_length")?)? / s;
+                    let stroke = j.get("stroke").map(|v| interval(&v, |x| x / s)).transpose()?;
                     (
                         JunctionKind::Sliding {
                             axis,
@@ -466,7 +469,7 @@ impl Loader<'_> {
     ) -> Result<Vec<PointMass>, ModelError> {
         let mut out = Vec::new();
         let Some(list) = t.get("mass") else { return Ok(out) };
-        let mut names = Names::new(format!("mass of body `{body}`"));
+        let mut names = Names::new("mass", format!(" in body `{body}`"));
         let junction_names: Vec<&str> = junctions.iter().map(|j| j.name.as_str()).collect();
         for m in list.tables(MASS_KEYS)? {
             let nv = m.req("name")?;
@@ -499,7 +502,7 @@ impl Loader<'_> {
         s: f64,
         bodies: &mut [BodyDraft],
     ) -> Result<Vec<ModelJoint>, ModelError> {
-        let mut names = Names::new("joint");
+        let mut names = Names::new("joint", String::new());
         let mut out = Vec::new();
         let Some(list) = root.get("joint") else { return Ok(out) };
         let mut side_names: Vec<&str> = vec![GROUND];
@@ -517,14 +520,22 @@ impl Loader<'_> {
                 "S" => JointType::S,
                 _ => JointType::Rigid,
             };
-            // Sides: body index (None = ground) and junction index.
+            // Sides: body index (None = ground), then junction index.
+            let mut side_bodies: [Option<usize>; 2] = [None; 2];
+            for (k, key) in ["a", "b"].into_iter().enumerate() {
+                let v = t.req(key)?;
+                side_bodies[k] = lookup(&v, &owner, "body", v.str()?, &side_names)?.checked_sub(1);
+            }
+            let [a, b] = side_bodies;
+            if a == b {
+                let body = a.map_or(GROUND.to_string(), |i| bodies[i].body.name.clone());
+                return Err(t.err_at("b", Problem::SelfJoint { body }));
+            }
             let mut sides: [(Option<usize>, Option<usize>); 2] = [(None, None); 2];
             for (k, (key, jkey)) in
                 [("a", "junction_a"), ("b", "junction_b")].into_iter().enumerate()
             {
-                let v = t.req(key)?;
-                let idx = lookup(&v, &owner, "body", v.str()?, &side_names)?;
-                let body = idx.checked_sub(1);
+                let body = side_bodies[k];
                 let junction = match (body, t.get(jkey)) {
                     (None, Some(jv)) => {
                         return Err(jv.err(Problem::Invalid(format!(
@@ -535,8 +546,8 @@ impl Loader<'_> {
                     (Some(_), None) => {
                         return Err(t.err(Problem::MissingKey { key: jkey.to_string() }))
                     }
-                    (Some(b), Some(jv)) => {
-                        let draft = &mut bodies[b];
+                    (Some(bi), Some(jv)) => {
+                        let draft = &mut bodies[bi];
                         let jn: Vec<&str> =
                             draft.junctions.iter().map(|j| j.name.as_str()).collect();
                         let owner =
@@ -556,15 +567,12 @@ impl Loader<'_> {
                 };
                 sides[k] = (body, junction);
             }
-            let [(a, junction_a), (b, junction_b)] = sides;
-            if a == b {
-                let body = a.map_or(GROUND.to_string(), |i| bodies[i].body.name.clone());
-                return Err(t.err_at("b", Problem::SelfJoint { body }));
-            }
+            let [(_, junction_a), (_, junction_b)] = sides;
             let jp = point(&t.req("point")?, s)?;
             let axes = joint_axes(&t, joint_type)?;
+            // R coordinates in degrees, P in file lengths.
             let angular = joint_type == JointType::R;
-            let coord_scale = if angular { std::f64::consts::PI / 180.0 } else { s };
+            let conv = |x: f64| if angular { x.to_radians() } else { x / s };
             let scalar_only = |key: &str| -> Result<(), ModelError> {
                 match t.get(key) {
                     Some(v) if !matches!(joint_type, JointType::R | JointType::P) => Err(
@@ -575,9 +583,8 @@ impl Loader<'_> {
             };
             scalar_only("home_value")?;
             scalar_only("range")?;
-            let home_value =
-                t.get("home_value").map(|v| v.f64()).transpose()?.unwrap_or(0.0) * coord_scale;
-            let range = t.get("range").map(|v| interval(&v, coord_scale)).transpose()?;
+            let home_value = conv(t.get("home_value").map(|v| v.f64()).transpose()?.unwrap_or(0.0));
+            let range = t.get("range").map(|v| interval(&v, conv)).transpose()?;
             let (elements, follows) = self.elements(&t, name, joint_type, &axes)?;
             let joint = Joint::new(name, joint_type, elements)
                 .map_err(|e| t.err_at("element", Problem::Joint(e)))?;

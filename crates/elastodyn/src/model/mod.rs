@@ -56,6 +56,15 @@ impl LengthUnit {
             LengthUnit::M => 1.0,
         }
     }
+
+    /// Units per metre (1000 or 1): file lengths are converted as `x / per_metre()`, so that
+    /// `50` mm becomes the same double as `0.05` m (one correctly rounded division).
+    pub fn per_metre(self) -> f64 {
+        match self {
+            LengthUnit::Mm => 1000.0,
+            LengthUnit::M => 1.0,
+        }
+    }
 }
 
 /// A named material.
@@ -316,12 +325,14 @@ pub enum Problem {
         defined: Vec<String>,
     },
     /// A name defined twice.
-    #[error("duplicate {what} name `{name}` (first defined on line {first_line})")]
+    #[error("duplicate {what} name `{name}`{scope} (first defined on line {first_line})")]
     Duplicate {
-        /// "material", "body", "joint", "junction of body `x`", …
-        what: String,
+        /// "material", "body", "joint", "junction", "mass".
+        what: &'static str,
         /// The name.
         name: String,
+        /// Where names must be unique (e.g. " in body `base`"), empty for global names.
+        scope: String,
         /// Line of the first definition.
         first_line: usize,
     },
