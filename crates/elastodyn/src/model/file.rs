@@ -10,6 +10,9 @@
 //! in the given order); axes that must be parallel may differ by `|a × b| ≤ 1e-6`. Direction
 //! vectors are normalised; a zero (or non-finite) one is an error.
 
+// Index loops over 3×3 matrices read as the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::Path;
@@ -978,7 +981,7 @@ fn element_matrix(v: &Val, compliance: bool, actuated: bool) -> Result<ElementMa
             }
             let items = dv.array()?;
             for (index, (&x, it)) in d.iter().zip(&items).enumerate() {
-                if !(x > 0.0) {
+                if x <= 0.0 {
                     return Err(it.err(Problem::NonPositive { index, value: x }));
                 }
             }

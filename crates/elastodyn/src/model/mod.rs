@@ -232,8 +232,8 @@ pub struct ModelError {
     pub column: usize,
     /// Key path, e.g. `joint[3].element[1].compliance` (empty for the document itself).
     pub key: String,
-    /// What is wrong.
-    pub problem: Problem,
+    /// What is wrong (boxed: keeps `Result<_, ModelError>` small).
+    pub problem: Box<Problem>,
 }
 
 fn key_prefix(key: &str) -> String {
@@ -425,7 +425,7 @@ impl Model {
             line: 1,
             column: 1,
             key: String::new(),
-            problem: Problem::Io(e.to_string()),
+            problem: Box::new(Problem::Io(e.to_string())),
         })?;
         let base = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
         Model::from_str(&text, &name, &base)

@@ -31,7 +31,13 @@ impl Source<'_> {
     /// An error at the start of `span`.
     pub fn error(&self, span: &Range<usize>, key: &str, problem: Problem) -> ModelError {
         let (line, column) = self.line_col(span.start);
-        ModelError { file: self.file.to_string(), line, column, key: key.to_string(), problem }
+        ModelError {
+            file: self.file.to_string(),
+            line,
+            column,
+            key: key.to_string(),
+            problem: Box::new(problem),
+        }
     }
 }
 

@@ -162,7 +162,7 @@ fn expect_err(text: &str, line: usize, key: &str, needles: &[&str]) -> String {
 fn syntax_error_has_line_and_column() {
     let text = edit(BASE, "nu = 0.28", "nu = = 0.28");
     let e = load(&text).unwrap_err();
-    assert!(matches!(e.problem, Problem::Syntax(_)), "{e}");
+    assert!(matches!(*e.problem, Problem::Syntax(_)), "{e}");
     assert_eq!(e.line, line_of(&text, "nu = ="));
     // The parser points at the second `=` (column 6) or just before it.
     assert!((5..=7).contains(&e.column), "{e}");
@@ -848,6 +848,6 @@ fn truncated_files_give_errors_not_panics() {
 #[test]
 fn from_file_reports_io_errors() {
     let e = Model::from_file("/nonexistent/dir/model.toml").unwrap_err();
-    assert!(matches!(e.problem, Problem::Io(_)));
+    assert!(matches!(*e.problem, Problem::Io(_)));
     assert!(e.to_string().starts_with("/nonexistent/dir/model.toml:1:1: cannot read"), "{e}");
 }
