@@ -851,3 +851,55 @@ fn from_file_reports_io_errors() {
     assert!(matches!(*e.problem, Problem::Io(_)));
     assert!(e.to_string().starts_with("/nonexistent/dir/model.toml:1:1: cannot read"), "{e}");
 }
+
+#[test]
+fn example_two_links_is_a_structure_not_a_mechanism() {
+    // With rigid links, the joint springs alone must restrain all 12 rigid-body DOFs of the
+    // two links: K = Σ_J Gᵀ k_J G (G: body twists [u; θ] about the global origin → the relative
+    // motion of the joint's two nodes, d = D_b − D_a with D = [u − p × θ ... ]) must be positive
+    // definite. Independent of the reduction and synthesis code.
+    use crate::joint::{JointModel, JointStiffness};
+    let m = Model::from_file(examples_dir().join("two_links.toml")).unwrap();
+    let n = 6 * m.bodies.len();
+    let mut k = faer::Mat::<f64>::zeros(n, n);
+    for j in &m.joints {
+        let JointStiffness::Spring(kj) = j.joint.stiffness(JointModel::SerialChain).unwrap() else {
+            panic!("spring joints only in the example")
+        };
+        let p = j.point;
+        // g[r][c]: row r of d, column c of the 12 unknowns.
+        let mut g = vec![[0.0; 6]; 0];
+        let mut cols = Vec::new();
+        for (body, sign) in [(j.a, -1.0), (j.b, 1.0)] {
+            let Some(b) = body else { continue };
+            // D = [u + θ × p; θ] = [u − [p]× θ; θ].
+            let mut block = [[0.0; 6]; 6];
+            for i in 0..6 {
+                block[i][i] = sign;
+            }
+            let px = [[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]];
+            for r in 0..3 {
+                for c in 0..3 {
+                    block[r][3 + c] = -sign * px[r][c];
+                }
+            }
+            for c in 0..6 {
+                cols.push(6 * b + c);
+                g.push(std::array::from_fn(|r| block[r][c]));
+            }
+        }
+        for (ci, gi) in cols.iter().zip(&g) {
+            for (cj, gj) in cols.iter().zip(&g) {
+                let v: f64 =
+                    (0..6).map(|r| (0..6).map(|s| gi[r] * kj[r][s] * gj[s]).sum::<f64>()).sum();
+                k[(*ci, *cj)] += v;
+            }
+        }
+    }
+    let ev = k.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+    let max = ev.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+    let min = ev.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+    // A free motion would give an eigenvalue at round-off (~1e-16 · max); the softest real one
+    // is a rotational bearing stiffness ~1e4 N·m/rad against ~1e9 N/m translations.
+    assert!(min > 1e-9 * max, "softest {min:e} vs {max:e}: {ev:?}");
+}
