@@ -2,6 +2,9 @@
 //! conversions and derived data against hand computations, then the committed example
 //! `models/examples/two_links.toml` (loads, builds a `Mechanism`, survives truncation).
 
+// Index loops over small matrices read as the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 use std::path::{Path, PathBuf};
 
 use super::*;
