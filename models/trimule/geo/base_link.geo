@@ -1,0 +1,80 @@
+// base_link.geo -- TriMule base link (method.md §7: "box-section yoke 1000 x 160 x 160 with a
+// central ring round B and clevises at B2, B3"). Steel. Units mm.
+//
+// Body frame (kinematics/trimule.rs): rotation Rx(psi), origin B. x = the pivot axis on the
+// base (joint base_link_R), y = y' (the inner ring's pivot axis, joint inner_ring_R, and the
+// pivot axes of limbs 2, 3), z = z'. Joints at home in this frame:
+//   base_link_R    at (0, 0, 0) about x   (two bearings, one junction group over both);
+//   inner_ring_R   at (0, 0, 0) about y;
+//   limb2_wiggle_R at (-350, 0, 0) about y;  limb3_wiggle_R at (350, 0, 0) about y.
+//
+// Geometry (our design; the real CAD is not public):
+//   central ring round B: axis z, outer R 195, bore R 172, z in [-80, 80]. The bore clears the
+//     inner ring's swing (inner ring R 135 x half-length 100: corner radius 168 about y);
+//     bearing bores R 25 on the y axis through its wall (|y| in [172, 195]);
+//   clevises at B2, B3: rectangular fork frames x_B +- 175, y +- 95, z +- 80, window
+//     x_B +- 145, y +- 75 (the wiggle tube R 70 swings about y by up to about +-35 deg), with
+//     bearing bores R 25 on the y axis through the cheeks (|y| in [75, 95]);
+//   the frames are fused to the central ring (overlap x in [175, 195]); together they form the
+//     yoke (1050 long, 190 wide, 160 deep). Deviation from the sketch: the box beam between
+//     ring and forks vanishes (the forks, needed for the limbs' swing, reach the ring), and the
+//     two bearings to the base sit at x = +-555 (journals R 60, |x| in [525, 585]) instead of
+//     +-500, outside the fork frames.
+// Physical groups (all condensed junctions):
+//   "R_ground"     : both journal surfaces (base_link_R; centroid (0,0,0));
+//   "R_inner_ring" : both bearing bores of the central ring (inner_ring_R; centroid (0,0,0));
+//   "R_wiggle_2"   : both cheek bores at B2 (limb2_wiggle_R; centroid (-350,0,0));
+//   "R_wiggle_3"   : both cheek bores at B3 (limb3_wiggle_R; centroid (350,0,0));
+//   "base_link"    : the volume.
+Include "common.geo";
+If (!Exists(h))
+  h = 30;
+EndIf
+Mesh.MeshSizeMax = h * sf;
+Cylinder(1) = {0, 0, -80, 0, 0, 160, 195};
+Box(2) = {-525, -95, -80, 350, 190, 160};
+Box(3) = {175, -95, -80, 350, 190, 160};
+Cylinder(4) = {-585, 0, 0, 60, 0, 0, 60};
+Cylinder(5) = {525, 0, 0, 60, 0, 0, 60};
+BooleanUnion(10) = {Volume{1}; Delete;}{Volume{2:5}; Delete;};
+Cylinder(11) = {0, 0, -81, 0, 0, 162, 172};
+Box(12) = {-495, -75, -81, 290, 150, 162};
+Box(13) = {205, -75, -81, 290, 150, 162};
+Cylinder(14) = {0, -196, 0, 0, 392, 0, 25};
+Cylinder(15) = {-350, -96, 0, 0, 192, 0, 25};
+Cylinder(16) = {350, -96, 0, 0, 192, 0, 25};
+BooleanDifference(20) = {Volume{10}; Delete;}{Volume{11:16}; Delete;};
+
+ca = 0; cr = 60; cy = 0; cz = 0; t0 = -30; t1 = 30;
+cx = -555;
+Call CylSel;
+g() = sel();
+cx = 555;
+Call CylSel;
+g() += sel();
+Physical Surface("R_ground") = {g()};
+ca = 1; cr = 25; cx = 0; cz = 0; t0 = -14; t1 = 12;
+cy = 183.5;
+Call CylSel;
+g() = sel();
+t0 = -12; t1 = 14;
+cy = -183.5;
+Call CylSel;
+g() += sel();
+Physical Surface("R_inner_ring") = {g()};
+ca = 1; cr = 25; cz = 0; t0 = -10; t1 = 10;
+cx = -350; cy = 85;
+Call CylSel;
+g() = sel();
+cy = -85;
+Call CylSel;
+g() += sel();
+Physical Surface("R_wiggle_2") = {g()};
+cx = 350; cy = 85;
+Call CylSel;
+g() = sel();
+cy = -85;
+Call CylSel;
+g() += sel();
+Physical Surface("R_wiggle_3") = {g()};
+Physical Volume("base_link") = Volume{:};
