@@ -14,7 +14,7 @@ OUT=$(cd "$OUT" && pwd)
 LOG=$(mktemp)
 trap 'rm -f "$LOG"' EXIT
 # part:h (mm)
-PARTS="base_link:70 inner_ring:55 platform:80 wrist:40 spindle:55 outer_ring_1:45 wiggle:70 telescopic:60"
+PARTS="base_link:70 inner_ring:55 platform:80 wrist:30 spindle:55 outer_ring_1:35 wiggle:70 telescopic:60"
 for ph in $PARTS; do
   p=${ph%%:*}; h=${ph#*:}
   (cd geo && "$GMSH" "$p.geo" -3 -nt 1 -setnumber h "$h" -setnumber sf "$SF" -setnumber nc 6 \

@@ -12,10 +12,11 @@
 //   central ring round B: axis z, outer R 195, bore R 172, z in [-80, 80]. The bore clears the
 //     inner ring's swing (inner ring R 135 x half-length 100: corner radius 168 about y);
 //     bearing bores R 25 on the y axis through its wall (|y| in [172, 195]);
-//   clevises at B2, B3: rectangular fork frames x_B +- 175, y +- 95, z +- 80, window
+//   clevises at B2, B3: rectangular fork frames x_B +- 175 (inner end extended to |x| = 160,
+//     inside the central ring, so that no corner pokes 4 mm out of it), y +- 95, z +- 80, window
 //     x_B +- 145, y +- 75 (the wiggle tube R 70 swings about y by up to about +-35 deg), with
 //     bearing bores R 25 on the y axis through the cheeks (|y| in [75, 95]);
-//   the frames are fused to the central ring (overlap x in [175, 195]); together they form the
+//   the frames are fused to the central ring (overlap |x| in [160, 195]); together they form the
 //     yoke (1050 long, 190 wide, 160 deep). Deviation from the sketch: the box beam between
 //     ring and forks vanishes (the forks, needed for the limbs' swing, reach the ring), and the
 //     two bearings to the base sit at x = +-555 (journals R 60, |x| in [525, 585]) instead of
@@ -32,8 +33,8 @@ If (!Exists(h))
 EndIf
 Mesh.MeshSizeMax = h * sf;
 Cylinder(1) = {0, 0, -80, 0, 0, 160, 195};
-Box(2) = {-525, -95, -80, 350, 190, 160};
-Box(3) = {175, -95, -80, 350, 190, 160};
+Box(2) = {-525, -95, -80, 365, 190, 160};
+Box(3) = {160, -95, -80, 365, 190, 160};
 Cylinder(4) = {-585, 0, 0, 60, 0, 0, 60};
 Cylinder(5) = {525, 0, 0, 60, 0, 0, 60};
 BooleanUnion(10) = {Volume{1}; Delete;}{Volume{2:5}; Delete;};

@@ -19,13 +19,16 @@
 //     ending in bosses R 70 at a_1, a_2, a_3 (a trefoil rather than a triangle: same seats,
 //     less dead mass). S seats: bores R 36 along z through the plate at a_i (housings of the
 //     spherical bearings; the telescopic links' studs are R 30, see telescopic.geo);
-//   wrist bearing: skirt tube R 170 / R 120, z in [30, 150], and the housing R 170 / bore R 140,
-//     z in [150, 250], centred on W (the wrist ring, R 140 x 100, turns in it about z).
+//   wrist bearing: neck tube R 175 / R 150, z in [30, 60] (clears the telescopic links' studs,
+//     which reach z = 45 at radius 190, and keeps off the seat bores' edges at radius 184),
+//     skirt tube R 205 / R 150, z in [60, 165], and the housing R 205 / bore R 180, z in
+//     [165, 235], centred on W (the wrist ring, R 180 x 70, turns in it about z). The bore R 150 clears the spindle's rear end (R 80, 100 behind W)
+//     up to |A| = 45 deg.
 // Physical groups:
 //   "guide_strip" : ram outer surface R 100, z in [-1100, -575] (ram_P, sliding: a stroke
 //                   position selects the patch z in [-q4 - 100, -q4 + 100]);
 //   "S_1", "S_2", "S_3" : the seat bores (limb1_S .. limb3_S, condensed; centroids a_i);
-//   "R_wrist"     : the housing bore R 140, z in [150, 250] (wrist_C; centroid (0, 0, 200));
+//   "R_wrist"     : the housing bore R 180, z in [165, 235] (wrist_C; centroid (0, 0, 200));
 //   "platform"    : the volumes (fragments of one body, conformal).
 Include "common.geo";
 If (!Exists(h))
@@ -53,11 +56,13 @@ Cylinder(29) = {-220, 0, -31, 0, 0, 62, 36};
 Cylinder(30) = {220, 0, -31, 0, 0, 62, 36};
 BooleanDifference(31) = {Volume{27}; Delete;}{Volume{28:30}; Delete;};
 // skirt and wrist housing
-Cylinder(40) = {0, 0, 30, 0, 0, 120, 170};
-Cylinder(41) = {0, 0, 29, 0, 0, 122, 120};
-BooleanDifference(42) = {Volume{40}; Delete;}{Volume{41}; Delete;};
-Cylinder(43) = {0, 0, 150, 0, 0, 100, 170};
-Cylinder(44) = {0, 0, 149, 0, 0, 102, 140};
+Cylinder(40) = {0, 0, 30, 0, 0, 30, 175};
+Cylinder(46) = {0, 0, 60, 0, 0, 105, 205};
+BooleanUnion(47) = {Volume{40}; Delete;}{Volume{46}; Delete;};
+Cylinder(41) = {0, 0, 29, 0, 0, 137, 150};
+BooleanDifference(42) = {Volume{47}; Delete;}{Volume{41}; Delete;};
+Cylinder(43) = {0, 0, 165, 0, 0, 70, 205};
+Cylinder(44) = {0, 0, 164, 0, 0, 72, 180};
 BooleanDifference(45) = {Volume{43}; Delete;}{Volume{44}; Delete;};
 BooleanFragments{ Volume{10, 11, 31, 42, 45}; Delete; }{}
 
@@ -74,7 +79,7 @@ Physical Surface("S_2") = {sel()};
 cx = 220; cy = 0;
 Call CylSel;
 Physical Surface("S_3") = {sel()};
-ca = 2; cr = 140; cx = 0; cy = 0; cz = 200; t0 = -50; t1 = 50;
+ca = 2; cr = 180; cx = 0; cy = 0; cz = 200; t0 = -35; t1 = 35;
 Call CylSel;
 Physical Surface("R_wrist") = {sel()};
 Physical Volume("platform") = Volume{:};

@@ -6,10 +6,10 @@
 //
 // Geometry (our design): body R 80, z in [-100, 180]; tool-holder nose R 50, z in [180, 250]
 // (the tool is taken as rigid and short: its tip is the nose face centre); A-axis trunnions on
-// x, stepped: neck R 30 for |x| in [70, 105] (starts inside the body; ends inside the wrist
-// ring's curved bore R 110, which at the neck's edge is at |x| = 105.8), journal R 25 for
-// |x| in [105, 137] (in the wrist ring's bores, |x| in [107, 140]; the tip stops short of
-// 140 so that its corners, at radius 139.3, stay inside the platform's housing bore R 140). The spindle motor is not modelled (a
+// x, stepped: neck R 30 for |x| in [70, 145] (starts inside the body; ends inside the wrist
+// ring's curved bore R 150, which at the neck's edge is at |x| = 147), journal R 20 for
+// |x| in [145, 177] (in the wrist ring's bores, |x| in [149, 180]; the tip stops short of
+// 180 so that its corners, at radius 178.1, stay inside the platform's housing bore R 180). The spindle motor is not modelled (a
 // concentrated mass in the model file).
 // Physical groups (condensed junctions):
 //   "R_wrist" : both journal surfaces (wrist_A; centroid 0);
@@ -22,17 +22,17 @@ EndIf
 Mesh.MeshSizeMax = h * sf;
 Cylinder(1) = {0, 0, -100, 0, 0, 280, 80};
 Cylinder(2) = {0, 0, 180, 0, 0, 70, 50};
-Cylinder(3) = {70, 0, 0, 35, 0, 0, 30};
-Cylinder(4) = {105, 0, 0, 32, 0, 0, 25};
-Cylinder(5) = {-70, 0, 0, -35, 0, 0, 30};
-Cylinder(6) = {-105, 0, 0, -32, 0, 0, 25};
+Cylinder(3) = {70, 0, 0, 75, 0, 0, 30};
+Cylinder(4) = {145, 0, 0, 32, 0, 0, 20};
+Cylinder(5) = {-70, 0, 0, -75, 0, 0, 30};
+Cylinder(6) = {-145, 0, 0, -32, 0, 0, 20};
 BooleanUnion(10) = {Volume{1}; Delete;}{Volume{2:6}; Delete;};
 
-ca = 0; cr = 25; cy = 0; cz = 0; t0 = -16; t1 = 16;
-cx = 121;
+ca = 0; cr = 20; cy = 0; cz = 0; t0 = -16; t1 = 16;
+cx = 161;
 Call CylSel;
 g() = sel();
-cx = -121;
+cx = -161;
 Call CylSel;
 g() += sel();
 Physical Surface("R_wrist") = {g()};
