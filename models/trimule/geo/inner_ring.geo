@@ -8,8 +8,9 @@
 //
 // Geometry:
 //   ring: outer R 135, bore R 105 (ram R 100: 5 mm radial for the guide liner), z in [-100, 100];
-//   trunnions on y, stepped: neck R 35 for |y| in [128, 168] (starts inside the ring wall; ends 4 mm inside the
-//   base link's curved bore R 172, which at the neck's edge |x| = 35 is at |y| = 168.4),
+//   trunnions on y, stepped: neck R 35 for |y| in [128, 168] (starts inside the ring wall;
+//   ends inside the base link's curved bore R 172, which at the neck's edge |x| = 35 is at
+//   |y| = 168.4),
 //   journal R 25 for |y| in [168, 195] (in the bearing bores of the base link's central ring
 //   wall, R 172..195; see base_link.geo).
 // Physical groups:

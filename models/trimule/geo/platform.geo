@@ -22,8 +22,8 @@
 //   wrist bearing: neck tube R 175 / R 150, z in [30, 60] (clears the telescopic links' studs,
 //     which reach z = 45 at radius 190, and keeps off the seat bores' edges at radius 184),
 //     skirt tube R 205 / R 150, z in [60, 165], and the housing R 205 / bore R 180, z in
-//     [165, 235], centred on W (the wrist ring, R 180 x 70, turns in it about z). The bore R 150 clears the spindle's rear end (R 80, 100 behind W)
-//     up to |A| = 45 deg.
+//     [165, 235], centred on W (the wrist ring, R 180 x 70, turns in it about z). The bore
+//     R 150 clears the spindle's rear end (R 80, 100 behind W) up to |A| = 45 deg.
 // Physical groups:
 //   "guide_strip" : ram outer surface R 100, z in [-1100, -575] (ram_P, sliding: a stroke
 //                   position selects the patch z in [-q4 - 100, -q4 + 100]);

@@ -9,8 +9,8 @@
 // x, stepped: neck R 30 for |x| in [70, 145] (starts inside the body; ends inside the wrist
 // ring's curved bore R 150, which at the neck's edge is at |x| = 147), journal R 20 for
 // |x| in [145, 177] (in the wrist ring's bores, |x| in [149, 180]; the tip stops short of
-// 180 so that its corners, at radius 178.1, stay inside the platform's housing bore R 180). The spindle motor is not modelled (a
-// concentrated mass in the model file).
+// 180 so that its corners, at radius 178.1, stay inside the platform's housing bore R 180).
+// The spindle motor is not modelled (a concentrated mass in the model file).
 // Physical groups (condensed junctions):
 //   "R_wrist" : both journal surfaces (wrist_A; centroid 0);
 //   "tool"    : the nose end face z = 250, disc R 50 (tool point; centroid (0, 0, 250));
