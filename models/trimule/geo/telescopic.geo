@@ -12,8 +12,9 @@
 // Geometry (our design): tube R 45 / bore R 33, z in [-800, -75], built in two segments split
 // at z = -121 so that the strip is one face (the strip runs on to the tube's end at z = -800
 // rather than stopping 12 mm short at -788: a 12 mm segment would only force small
-// elements); solid head R 45, z in [-75, -45]; ball stud R 30, z in [-45, 45], centred on A_i (the spherical bearing's inner part; it sits in the
-// platform's seat bore R 36, see platform.geo).
+// elements); solid head R 45, z in [-75, -45]; ball stud R 30, z in [-45, 45], centred on
+// A_i (the spherical bearing's inner part; it sits in the platform's seat bore R 36, see
+// platform.geo).
 // Physical groups:
 //   "guide_strip" : tube surface R 45, z in [-800, -121] (limb_i_P, sliding: a stroke selects
 //                   the patch z in [-(q_i - 450) - 50, -(q_i - 450) + 50]);
