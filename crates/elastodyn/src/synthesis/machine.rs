@@ -26,10 +26,15 @@
 //! makes the two sites' global DOFs one (or fixes the site when the other side is the ground).
 //! The result is symmetric, positive definite for a properly supported machine; a machine with
 //! an unrestrained motion is reported by the bodies that move freely.
-use faer::Mat;
+use faer::linalg::solvers::Solve;
+use faer::{Mat, MatRef, Par, Side};
 
 use crate::joint::Mat6;
-use crate::kinematics::Vec3;
+use crate::kinematics::transform::{cross, mat_t_vec, mat_vec, norm, scale, skew, sub};
+use crate::kinematics::{Mat3, Pose, Vec3};
+use crate::solve::dense::generalized_eigen;
+use crate::solve::lanczos::{lowest_eigenpairs, EigenParams};
+use crate::solve::sparse::{Cholesky, SolveError};
 use crate::SparseMat;
 
 /// A body matrix: dense (reduced parts) or sparse (full parts; both triangles stored).
@@ -119,4 +124,1282 @@ pub enum Connection {
         /// Second side.
         b: Option<Site>,
     },
+}
+
+// ================================================================================================
+// Errors
+// ================================================================================================
+
+/// Errors of synthesis: building body blocks, assembling a machine at a pose, analyses.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthesisError {
+    /// An attachment names a junction the reduced component does not have.
+    #[error(
+        "body `{body}`: attachment {attachment} names junction {junction}, but the component has \
+         {count} junctions"
+    )]
+    BadJunction {
+        /// Body name.
+        body: String,
+        /// Attachment index.
+        attachment: usize,
+        /// The junction index given.
+        junction: usize,
+        /// Number of junctions.
+        count: usize,
+    },
+    /// An attachment index is out of range.
+    #[error("body `{body}`: attachment {attachment} does not exist (the body has {count})")]
+    BadAttachment {
+        /// Body name.
+        body: String,
+        /// Attachment index.
+        attachment: usize,
+        /// Number of attachments.
+        count: usize,
+    },
+    /// A site names a body that is not in the body list.
+    #[error("joint `{joint}`: body index {body} is out of range ({count} bodies)")]
+    BadBody {
+        /// Joint name.
+        joint: String,
+        /// Body index.
+        body: usize,
+        /// Number of bodies.
+        count: usize,
+    },
+    /// One junction used by two attachments at different points.
+    #[error(
+        "body `{body}`: junction `{junction}` is attached at {first:?} and at {second:?}; a \
+         junction has one 6-DOF virtual node, whose motion at a second point is the rigid \
+         transfer of the same six DOFs, so it cannot be a second independent attachment (use one \
+         attachment and transfer the joint, or split the surface into two junctions)"
+    )]
+    ConflictingAttachment {
+        /// Body name.
+        body: String,
+        /// Junction name.
+        junction: String,
+        /// First point (m, body frame).
+        first: Vec3,
+        /// Second point.
+        second: Vec3,
+    },
+    /// Two attachments of a body share some but not all of their DOFs.
+    #[error("body `{body}`: attachments {first} and {second} share some but not all DOFs")]
+    OverlappingAttachments {
+        /// Body name.
+        body: String,
+        /// First attachment.
+        first: usize,
+        /// Second attachment.
+        second: usize,
+    },
+    /// The virtual node of a junction could not be built.
+    #[error("body `{body}`, junction `{junction}`: {source}")]
+    Rbe3 {
+        /// Body name.
+        body: String,
+        /// Junction name.
+        junction: String,
+        /// Cause.
+        source: crate::synthesis::rbe3::Rbe3Error,
+    },
+    /// A sliding patch could not be built.
+    #[error("body `{body}`, junction `{junction}`: {source}")]
+    Reduce {
+        /// Body name.
+        body: String,
+        /// Junction name.
+        junction: String,
+        /// Cause.
+        source: crate::reduce::ReduceError,
+    },
+    /// The six pivoted DOFs of a junction do not determine its virtual node.
+    #[error(
+        "body `{body}`, junction `{junction}`: the pivot block of the virtual node is singular \
+         (last/first pivot {ratio:e})"
+    )]
+    SingularJunction {
+        /// Body name.
+        body: String,
+        /// Junction name.
+        junction: String,
+        /// Last/first pivot ratio.
+        ratio: f64,
+    },
+    /// Invalid input data of a body (point, mass, matrix sizes).
+    #[error("body `{body}`: {reason}")]
+    InvalidInput {
+        /// Body name.
+        body: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Invalid joint data.
+    #[error("joint `{joint}`: {reason}")]
+    InvalidJoint {
+        /// Joint name.
+        joint: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Poses and bodies do not match.
+    #[error("{bodies} bodies but {poses} poses")]
+    PoseCount {
+        /// Bodies.
+        bodies: usize,
+        /// Poses.
+        poses: usize,
+    },
+    /// A pose is not a rigid transform.
+    #[error("body `{body}`: pose is not a rigid transform: {source}")]
+    InvalidPose {
+        /// Body name.
+        body: String,
+        /// Cause.
+        source: crate::kinematics::KinError,
+    },
+    /// The two sites of a joint are not at the same point at this pose.
+    #[error(
+        "joint `{joint}`: its sites are {distance:e} m apart at this pose (tolerance {tolerance:e} \
+         m); a joint's sites must coincide"
+    )]
+    SitesApart {
+        /// Joint name.
+        joint: String,
+        /// Distance (m).
+        distance: f64,
+        /// Tolerance (m).
+        tolerance: f64,
+    },
+    /// The machine has unrestrained rigid motions.
+    #[error("the machine is not supported: {} move freely ({})", bodies.join(", "), motions.join("; "))]
+    FreeBodies {
+        /// Names of the bodies that take part in a free motion.
+        bodies: Vec<String>,
+        /// One description per independent free motion.
+        motions: Vec<String>,
+    },
+    /// A solver failed.
+    #[error("{what}: {source}")]
+    Solve {
+        /// What was being solved.
+        what: &'static str,
+        /// Cause.
+        source: crate::solve::sparse::SolveError,
+    },
+    /// The assembled stiffness is not positive definite although no free rigid motion was
+    /// found (a body block with an internal mechanism, or extreme conditioning).
+    #[error("the machine stiffness is not positive definite (pivot at global DOF {dof})")]
+    NotPositiveDefinite {
+        /// Global DOF of the failing pivot (dense) or 0 (sparse).
+        dof: usize,
+    },
+    /// A computed mode failed its residual check.
+    #[error("mode {mode}: relative residual {residual:e} exceeds {tolerance:e}")]
+    Residual {
+        /// Mode index.
+        mode: usize,
+        /// Residual.
+        residual: f64,
+        /// Tolerance.
+        tolerance: f64,
+    },
+    /// Invalid analysis parameter.
+    #[error("invalid parameter `{name}`: {reason}")]
+    Params {
+        /// Parameter.
+        name: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+// ================================================================================================
+// Body blocks: checks, rotation, expansion
+// ================================================================================================
+
+impl BodyBlock {
+    /// Model coordinates `E x` from block coordinates `x` (length `n`); see
+    /// [`BodyBlock::expand`]. For a reduced part the result is the reduced coordinates `q`
+    /// (pass them to [`crate::reduce::ReducedComponent::recover`] for nodal displacements).
+    pub fn to_model(&self, x: &[f64]) -> Result<Vec<f64>, SynthesisError> {
+        let n = self.k.dim();
+        if x.len() != n {
+            return Err(SynthesisError::InvalidInput {
+                body: self.name.clone(),
+                reason: format!("block vector has length {}, expected {n}", x.len()),
+            });
+        }
+        Ok(match &self.expand {
+            Expansion::Identity => x.to_vec(),
+            Expansion::Dense(e) => {
+                let mut out = vec![0.0; e.nrows()];
+                for (j, &xj) in x.iter().enumerate() {
+                    if xj != 0.0 {
+                        for (i, o) in out.iter_mut().enumerate() {
+                            *o += e[(i, j)] * xj;
+                        }
+                    }
+                }
+                out
+            }
+            Expansion::Sparse(e) => {
+                let mut out = vec![0.0; e.nrows()];
+                for (j, &xj) in x.iter().enumerate() {
+                    let rows = e.symbolic().row_idx_of_col_raw(j);
+                    for (&i, &v) in rows.iter().zip(e.val_of_col(j)) {
+                        out[i] += v * xj;
+                    }
+                }
+                out
+            }
+        })
+    }
+
+    /// Checks dimensions and indices; returns the distinct attachment DOF sets (attachments at
+    /// the same junction and point share one set).
+    fn distinct_sets(&self) -> Result<Vec<[usize; 6]>, SynthesisError> {
+        let n = self.k.dim();
+        let bad = |reason: String| SynthesisError::InvalidInput { body: self.name.clone(), reason };
+        if self.m.dim() != n {
+            return Err(bad(format!("k is {n}×{n} but m is {0}×{0}", self.m.dim())));
+        }
+        if self.rigid.nrows() != n || self.rigid.ncols() != 6 {
+            return Err(bad(format!(
+                "rigid is {}×{}, expected {n}×6",
+                self.rigid.nrows(),
+                self.rigid.ncols()
+            )));
+        }
+        if self.points.len() != self.attachments.len() {
+            return Err(bad(format!(
+                "{} attachment points for {} attachments",
+                self.points.len(),
+                self.attachments.len()
+            )));
+        }
+        let mut owner: Vec<Option<usize>> = vec![None; n];
+        let mut sets: Vec<[usize; 6]> = Vec::new();
+        for (ai, d) in self.attachments.iter().enumerate() {
+            if let Some(&i) = d.iter().find(|&&i| i >= n) {
+                return Err(bad(format!("attachment {ai} has DOF {i} ≥ {n}")));
+            }
+            if let Some(prev) = sets.iter().position(|s| s == d) {
+                let _ = prev;
+                continue;
+            }
+            for &i in d {
+                if let Some(first) = owner[i] {
+                    return Err(SynthesisError::OverlappingAttachments {
+                        body: self.name.clone(),
+                        first,
+                        second: ai,
+                    });
+                }
+                owner[i] = Some(ai);
+            }
+            sets.push(*d);
+        }
+        Ok(sets)
+    }
+}
+
+/// For every local DOF of a rotated set: `(set, half, position)`.
+fn rotation_roles(n: usize, sets: &[[usize; 6]]) -> Vec<Option<(usize, usize, usize)>> {
+    let mut role = vec![None; n];
+    for (s, d) in sets.iter().enumerate() {
+        for (k, &i) in d.iter().enumerate() {
+            role[i] = Some((s, k / 3, k % 3));
+        }
+    }
+    role
+}
+
+/// `T A Tᵀ`, `T = blockdiag(R, R)` on each set, identity elsewhere (Eq. 10–11).
+fn rotate_dense(a: &Mat<f64>, sets: &[[usize; 6]], r: &Mat3) -> Mat<f64> {
+    let n = a.nrows();
+    let mut x = a.clone();
+    for d in sets {
+        for h in 0..2 {
+            let idx = [d[3 * h], d[3 * h + 1], d[3 * h + 2]];
+            for j in 0..n {
+                let v = [x[(idx[0], j)], x[(idx[1], j)], x[(idx[2], j)]];
+                let w = mat_vec(r, v);
+                for c in 0..3 {
+                    x[(idx[c], j)] = w[c];
+                }
+            }
+            for i in 0..n {
+                let v = [x[(i, idx[0])], x[(i, idx[1])], x[(i, idx[2])]];
+                let w = mat_vec(r, v);
+                for c in 0..3 {
+                    x[(i, idx[c])] = w[c];
+                }
+            }
+        }
+    }
+    x
+}
+
+/// Rotates a body-frame block vector's attachment sets to global (`sign = false`) or back.
+fn rotate_vector(x: &mut [f64], sets: &[[usize; 6]], r: &Mat3, back: bool) {
+    for d in sets {
+        for h in 0..2 {
+            let idx = [d[3 * h], d[3 * h + 1], d[3 * h + 2]];
+            let v = [x[idx[0]], x[idx[1]], x[idx[2]]];
+            let w = if back { mat_t_vec(r, v) } else { mat_vec(r, v) };
+            for c in 0..3 {
+                x[idx[c]] = w[c];
+            }
+        }
+    }
+}
+
+// ================================================================================================
+// Assembly at a pose
+// ================================================================================================
+
+/// Assembled stiffness or mass of a machine.
+#[derive(Clone, Debug)]
+pub enum MachineMatrix {
+    /// Dense `n_dof × n_dof` (every body block dense).
+    Dense(Mat<f64>),
+    /// Sparse, both triangles (some body block sparse); `K` and `M` share one pattern.
+    Sparse(SparseMat),
+}
+
+/// A machine assembled at a pose by elimination (module docs): `M Ü + K U = F`.
+#[derive(Clone, Debug)]
+pub struct Machine {
+    /// Stiffness `n_dof × n_dof`.
+    pub k: MachineMatrix,
+    /// Mass `n_dof × n_dof`.
+    pub m: MachineMatrix,
+    /// Number of global DOFs.
+    pub n_dof: usize,
+    /// Per body, per block DOF: its global DOF, or `None` if fixed (rigidly grounded).
+    /// Attachment DOFs are global-frame `(ε, ξ)` at the attachment point; other block DOFs are
+    /// the body's own (modal, frame-free; or body-frame nodal).
+    pub dof_map: Vec<Vec<Option<usize>>>,
+    /// Body names.
+    pub names: Vec<String>,
+    /// Body poses used.
+    pub poses: Vec<Pose>,
+    /// Per body, its distinct attachment DOF sets (the rotated ones).
+    pub rotated: Vec<Vec<[usize; 6]>>,
+    /// Per body, per attachment: the local DOFs (as in [`BodyBlock::attachments`]).
+    pub attachments: Vec<Vec<[usize; 6]>>,
+    /// Per body, per attachment: the global position of the attachment point (m).
+    pub points: Vec<Vec<Vec3>>,
+    /// Machine size: diagonal of the bounding box of all attachment points (m; 1 if they all
+    /// coincide).
+    pub size: f64,
+}
+
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+fn connection_parts(c: &Connection) -> (&str, Option<Site>, Option<Site>, Option<&Mat6>) {
+    match c {
+        Connection::Spring { name, a, b, k } => (name, *a, *b, Some(k)),
+        Connection::Rigid { name, a, b } => (name, *a, *b, None),
+    }
+}
+
+/// Relative tolerance of the coincidence check of a joint's two sites (times the machine size).
+pub const SITE_TOLERANCE: f64 = 1e-6;
+
+/// Relative tolerance on the eigenvalues of the rigid-motion energy (see [`assemble`]).
+pub const FREE_MOTION_TOLERANCE: f64 = 1e-12;
+
+/// Assembles the machine at a pose (module docs): body `b` is `bodies[b]` at `poses[b]`
+/// (body → global), joined by `connections`.
+///
+/// Steps: the attachment DOFs of each body are rotated to global (Eq. 10–11); rigid
+/// connections merge their two sites' global DOFs (or fix them, to ground); springs add
+/// `[[k, −k], [−k, k]]` (Eq. 14; `k` alone on a site joined to the ground).
+///
+/// **Checks.** Every connection's two sites must be within [`SITE_TOLERANCE`] × machine size
+/// of each other. **Free motions:** a null vector of `K` has zero energy in every body, so it
+/// is a rigid motion `α_b` of each body (a reduced or full free part has exactly its six rigid
+/// motions as null space), with zero energy in every spring and satisfying every rigid
+/// connection. These are the null vectors of the small quadratic form
+/// `Q(α) = Σ_springs ΔUᵀ k ΔU + s Σ_rigid |ΔU|²` (`ΔU` the difference of the two sites'
+/// rigid-motion displacements, a grounded side contributing zero; rotations scaled by the
+/// machine size so every entry is N/m; `s` the largest spring entry). Eigenvalues of `Q`
+/// (`6 n_bodies` square) below [`FREE_MOTION_TOLERANCE`] × its largest one are free motions;
+/// the error names the bodies taking part and each motion (translation direction, or rotation
+/// axis and a point on it).
+///
+/// Output dense if every block is dense, sparse otherwise.
+pub fn assemble(
+    bodies: &[&BodyBlock],
+    poses: &[Pose],
+    connections: &[Connection],
+) -> Result<Machine, SynthesisError> {
+    let nb = bodies.len();
+    if poses.len() != nb {
+        return Err(SynthesisError::PoseCount { bodies: nb, poses: poses.len() });
+    }
+    let mut sets = Vec::with_capacity(nb);
+    for (b, p) in bodies.iter().zip(poses) {
+        p.check("pose")
+            .map_err(|source| SynthesisError::InvalidPose { body: b.name.clone(), source })?;
+        sets.push(b.distinct_sets()?);
+    }
+    // global points and machine size
+    let points: Vec<Vec<Vec3>> = bodies
+        .iter()
+        .zip(poses)
+        .map(|(b, p)| b.points.iter().map(|&x| p.apply_point(x)).collect())
+        .collect();
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for x in points.iter().flatten() {
+        for c in 0..3 {
+            lo[c] = lo[c].min(x[c]);
+            hi[c] = hi[c].max(x[c]);
+        }
+    }
+    let diag = if lo[0].is_finite() { norm(sub(hi, lo)) } else { 0.0 };
+    let size = if diag > 0.0 { diag } else { 1.0 };
+    // connection checks
+    let site_ok = |joint: &str, s: Site| -> Result<(), SynthesisError> {
+        let body = bodies.get(s.body).ok_or_else(|| SynthesisError::BadBody {
+            joint: joint.to_string(),
+            body: s.body,
+            count: nb,
+        })?;
+        if s.attachment >= body.attachments.len() {
+            return Err(SynthesisError::BadAttachment {
+                body: body.name.clone(),
+                attachment: s.attachment,
+                count: body.attachments.len(),
+            });
+        }
+        Ok(())
+    };
+    for c in connections {
+        let (name, a, b, k) = connection_parts(c);
+        if a.is_none() && b.is_none() {
+            return Err(SynthesisError::InvalidJoint {
+                joint: name.to_string(),
+                reason: "both sides are the ground".into(),
+            });
+        }
+        for s in [a, b].into_iter().flatten() {
+            site_ok(name, s)?;
+        }
+        if let (Some(a), Some(b)) = (a, b) {
+            let distance =
+                norm(sub(points[a.body][a.attachment], points[b.body][b.attachment]));
+            let tolerance = SITE_TOLERANCE * size;
+            if distance > tolerance {
+                return Err(SynthesisError::SitesApart {
+                    joint: name.to_string(),
+                    distance,
+                    tolerance,
+                });
+            }
+        }
+        if let Some(k) = k {
+            let scale = k.iter().flatten().fold(0.0f64, |s, x| s.max(x.abs()));
+            let finite = k.iter().flatten().all(|x| x.is_finite());
+            let symmetric =
+                (0..6).all(|i| (0..6).all(|j| (k[i][j] - k[j][i]).abs() <= 1e-9 * scale));
+            if !(finite && symmetric) {
+                return Err(SynthesisError::InvalidJoint {
+                    joint: name.to_string(),
+                    reason: "k_J must be finite and symmetric".into(),
+                });
+            }
+        }
+    }
+    free_motion_check(bodies, &points, size, connections)?;
+
+    // union-find over all block DOFs
+    let offsets: Vec<usize> = bodies
+        .iter()
+        .scan(0usize, |acc, b| {
+            let o = *acc;
+            *acc += b.k.dim();
+            Some(o)
+        })
+        .collect();
+    let total: usize = bodies.iter().map(|b| b.k.dim()).sum();
+    let mut parent: Vec<usize> = (0..total).collect();
+    let mut fixed = vec![false; total];
+    let gid = |s: Site, c: usize| offsets[s.body] + bodies[s.body].attachments[s.attachment][c];
+    for c in connections {
+        if let Connection::Rigid { a, b, .. } = c {
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    for d in 0..6 {
+                        let (ra, rb) = (find(&mut parent, gid(*a, d)), find(&mut parent, gid(*b, d)));
+                        if ra != rb {
+                            parent[ra] = rb;
+                            fixed[rb] |= fixed[ra];
+                        }
+                    }
+                }
+                (Some(s), None) | (None, Some(s)) => {
+                    for d in 0..6 {
+                        let r = find(&mut parent, gid(*s, d));
+                        fixed[r] = true;
+                    }
+                }
+                (None, None) => {}
+            }
+        }
+    }
+    let mut index = vec![usize::MAX; total];
+    let mut n_dof = 0usize;
+    let mut dof_map: Vec<Vec<Option<usize>>> = Vec::with_capacity(nb);
+    for (b, body) in bodies.iter().enumerate() {
+        let mut map = Vec::with_capacity(body.k.dim());
+        for i in 0..body.k.dim() {
+            let r = find(&mut parent, offsets[b] + i);
+            if fixed[r] {
+                map.push(None);
+            } else {
+                if index[r] == usize::MAX {
+                    index[r] = n_dof;
+                    n_dof += 1;
+                }
+                map.push(Some(index[r]));
+            }
+        }
+        dof_map.push(map);
+    }
+    let site_dofs = |s: Site| -> [Option<usize>; 6] {
+        let d = bodies[s.body].attachments[s.attachment];
+        std::array::from_fn(|c| dof_map[s.body][d[c]])
+    };
+    // springs as (row, col, value) in global numbering
+    let mut springs: Vec<(usize, usize, f64)> = Vec::new();
+    for c in connections {
+        if let Connection::Spring { a, b, k, .. } = c {
+            let da = a.map(site_dofs);
+            let db = b.map(site_dofs);
+            for i in 0..6 {
+                for j in 0..6 {
+                    let v = k[i][j];
+                    if v == 0.0 {
+                        continue;
+                    }
+                    for (x, y, sgn) in [(&da, &da, 1.0), (&db, &db, 1.0), (&da, &db, -1.0), (&db, &da, -1.0)] {
+                        if let (Some(x), Some(y)) = (x, y) {
+                            if let (Some(gi), Some(gj)) = (x[i], y[j]) {
+                                springs.push((gi, gj, sgn * v));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let all_dense = bodies
+        .iter()
+        .all(|b| matches!((&b.k, &b.m), (BlockMatrix::Dense(_), BlockMatrix::Dense(_))));
+    let (k, m) = if all_dense {
+        let mut kg = Mat::<f64>::zeros(n_dof, n_dof);
+        let mut mg = Mat::<f64>::zeros(n_dof, n_dof);
+        for (b, body) in bodies.iter().enumerate() {
+            let r = &poses[b].r;
+            for (src, dst) in [(&body.k, &mut kg), (&body.m, &mut mg)] {
+                let BlockMatrix::Dense(a) = src else { unreachable!() };
+                let x = rotate_dense(a, &sets[b], r);
+                let map = &dof_map[b];
+                for j in 0..x.ncols() {
+                    let Some(gj) = map[j] else { continue };
+                    for i in 0..x.nrows() {
+                        if let Some(gi) = map[i] {
+                            dst[(gi, gj)] += x[(i, j)];
+                        }
+                    }
+                }
+            }
+        }
+        for &(i, j, v) in &springs {
+            kg[(i, j)] += v;
+        }
+        (MachineMatrix::Dense(kg), MachineMatrix::Dense(mg))
+    } else {
+        let (ks, ms) = assemble_sparse(bodies, poses, &sets, &dof_map, n_dof, &springs)?;
+        (MachineMatrix::Sparse(ks), MachineMatrix::Sparse(ms))
+    };
+    Ok(Machine {
+        k,
+        m,
+        n_dof,
+        dof_map,
+        names: bodies.iter().map(|b| b.name.clone()).collect(),
+        poses: poses.to_vec(),
+        rotated: sets,
+        attachments: bodies.iter().map(|b| b.attachments.clone()).collect(),
+        points,
+        size,
+    })
+}
+
+/// Sparse assembly: triplets of the rotated blocks (`T A Tᵀ` entry by entry) and springs; `K`
+/// and `M` get the union pattern (explicit zeros), as the Lanczos solver requires.
+fn assemble_sparse(
+    bodies: &[&BodyBlock],
+    poses: &[Pose],
+    sets: &[Vec<[usize; 6]>],
+    dof_map: &[Vec<Option<usize>>],
+    n_dof: usize,
+    springs: &[(usize, usize, f64)],
+) -> Result<(SparseMat, SparseMat), SynthesisError> {
+    use faer::sparse::Triplet;
+    let mut tk: Vec<Triplet<usize, usize, f64>> = Vec::new();
+    let mut tm: Vec<Triplet<usize, usize, f64>> = Vec::new();
+    for (b, body) in bodies.iter().enumerate() {
+        let n = body.k.dim();
+        let role = rotation_roles(n, &sets[b]);
+        let r = &poses[b].r;
+        let map = &dof_map[b];
+        // outputs of local DOF i: (global, coefficient) — T[i', i] for rotated ones
+        let outs = |i: usize| -> ([(Option<usize>, f64); 3], usize) {
+            match role[i] {
+                None => ([(map[i], 1.0), (None, 0.0), (None, 0.0)], 1),
+                Some((s, h, pos)) => {
+                    let d = sets[b][s];
+                    (std::array::from_fn(|a| (map[d[3 * h + a]], r[a][pos])), 3)
+                }
+            }
+        };
+        for (which, a) in [(0, &body.k), (1, &body.m)] {
+            let mut push = |gi: usize, gj: usize, v: f64| {
+                let (own, other) = if which == 0 { (&mut tk, &mut tm) } else { (&mut tm, &mut tk) };
+                own.push(Triplet::new(gi, gj, v));
+                other.push(Triplet::new(gi, gj, 0.0));
+            };
+            let mut emit = |i: usize, j: usize, v: f64| {
+                let (oi, ni) = outs(i);
+                let (oj, nj) = outs(j);
+                for &(gi, ci) in &oi[..ni] {
+                    let Some(gi) = gi else { continue };
+                    for &(gj, cj) in &oj[..nj] {
+                        if let Some(gj) = gj {
+                            let w = ci * v * cj;
+                            push(gi, gj, w);
+                        }
+                    }
+                }
+            };
+            match a {
+                BlockMatrix::Dense(a) => {
+                    for j in 0..n {
+                        for i in 0..n {
+                            let v = a[(i, j)];
+                            if v != 0.0 {
+                                emit(i, j, v);
+                            }
+                        }
+                    }
+                }
+                BlockMatrix::Sparse(a) => {
+                    for j in 0..n {
+                        let rows = a.symbolic().row_idx_of_col_raw(j);
+                        for (&i, &v) in rows.iter().zip(a.val_of_col(j)) {
+                            emit(i, j, v);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for &(i, j, v) in springs {
+        tk.push(Triplet::new(i, j, v));
+        tm.push(Triplet::new(i, j, 0.0));
+    }
+    let err = |e: faer::sparse::CreationError| SynthesisError::InvalidInput {
+        body: "(machine)".into(),
+        reason: format!("sparse assembly failed: {e:?}"),
+    };
+    let k = SparseMat::try_new_from_triplets(n_dof, n_dof, &tk).map_err(err)?;
+    let m = SparseMat::try_new_from_triplets(n_dof, n_dof, &tm).map_err(err)?;
+    Ok((k, m))
+}
+
+/// The free-motion check of [`assemble`].
+fn free_motion_check(
+    bodies: &[&BodyBlock],
+    points: &[Vec<Vec3>],
+    size: f64,
+    connections: &[Connection],
+) -> Result<(), SynthesisError> {
+    let nb = bodies.len();
+    if nb == 0 {
+        return Ok(());
+    }
+    let l = size;
+    // Site motion (scaled): U' = G α, α = [t; L θ] (global rigid motion about the global
+    // origin), U' = [ε; L ξ] = [t − [x]× α_r / L; α_r].
+    let g_of = |x: Vec3| -> [[f64; 6]; 6] {
+        let s = skew(x);
+        let mut g = [[0.0; 6]; 6];
+        for a in 0..6 {
+            g[a][a] = 1.0;
+        }
+        for a in 0..3 {
+            for b in 0..3 {
+                g[a][3 + b] = -s[a][b] / l;
+            }
+        }
+        g
+    };
+    let scaled = |k: &Mat6| -> Mat6 {
+        std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                let di = if i < 3 { 1.0 } else { 1.0 / l };
+                let dj = if j < 3 { 1.0 } else { 1.0 / l };
+                k[i][j] * di * dj
+            })
+        })
+    };
+    let mut s_pen = 0.0f64;
+    for c in connections {
+        if let Connection::Spring { k, .. } = c {
+            let ks = scaled(k);
+            for i in 0..6 {
+                s_pen = s_pen.max(ks[i][i].abs());
+            }
+        }
+    }
+    if s_pen == 0.0 {
+        s_pen = 1.0;
+    }
+    let mut pen = [[0.0; 6]; 6];
+    for (i, row) in pen.iter_mut().enumerate() {
+        row[i] = s_pen;
+    }
+    let n = 6 * nb;
+    let mut q = Mat::<f64>::zeros(n, n);
+    for c in connections {
+        let (_, a, b, k) = connection_parts(c);
+        let kk = k.map(scaled).unwrap_or(pen);
+        let sides: Vec<(usize, [[f64; 6]; 6], f64)> = [(a, 1.0), (b, -1.0)]
+            .into_iter()
+            .filter_map(|(s, sg)| s.map(|s| (s.body, g_of(points[s.body][s.attachment]), sg)))
+            .collect();
+        for (bi, gi, si) in &sides {
+            for (bj, gj, sj) in &sides {
+                // si sj Giᵀ k Gj
+                for r in 0..6 {
+                    for cc in 0..6 {
+                        let mut v = 0.0;
+                        for p in 0..6 {
+                            if gi[p][r] == 0.0 {
+                                continue;
+                            }
+                            for qq in 0..6 {
+                                v += gi[p][r] * kk[p][qq] * gj[qq][cc];
+                            }
+                        }
+                        q[(6 * bi + r, 6 * bj + cc)] += si * sj * v;
+                    }
+                }
+            }
+        }
+    }
+    let evd = q
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|_| SynthesisError::Solve {
+            what: "free-motion check",
+            source: crate::solve::sparse::SolveError::DenseEigenNoConvergence,
+        })?;
+    let s = evd.S().column_vector();
+    let lmax = (0..n).fold(0.0f64, |m, i| m.max(s[i].abs()));
+    let u = evd.U();
+    let mut free = vec![false; nb];
+    let mut motions = Vec::new();
+    for j in 0..n {
+        if s[j] > FREE_MOTION_TOLERANCE * lmax && lmax > 0.0 {
+            continue;
+        }
+        let v = u.col(j);
+        let part: Vec<f64> =
+            (0..nb).map(|b| (0..6).map(|c| v[6 * b + c] * v[6 * b + c]).sum()).collect();
+        let pmax = part.iter().fold(0.0f64, |m, &x| m.max(x));
+        let mut best = 0;
+        for (b, &p) in part.iter().enumerate() {
+            if p > 1e-6 * pmax {
+                free[b] = true;
+            }
+            if p > part[best] {
+                best = b;
+            }
+        }
+        let t = [v[6 * best], v[6 * best + 1], v[6 * best + 2]];
+        let th = [v[6 * best + 3], v[6 * best + 4], v[6 * best + 5]];
+        let (nt, nth) = (norm(t), norm(th));
+        let name = &bodies[best].name;
+        if nth > nt {
+            let axis = scale(1.0 / nth, th);
+            // θ = th / L; a point on the axis: p = θ × t / |θ|²
+            let theta = scale(1.0 / l, th);
+            let p = scale(1.0 / (nth / l).powi(2), cross(theta, t));
+            motions.push(format!(
+                "`{name}` rotates about [{:.3}, {:.3}, {:.3}] through [{:.4}, {:.4}, {:.4}] m",
+                axis[0], axis[1], axis[2], p[0], p[1], p[2]
+            ));
+        } else {
+            let dir = scale(1.0 / nt, t);
+            motions.push(format!(
+                "`{name}` translates along [{:.3}, {:.3}, {:.3}]",
+                dir[0], dir[1], dir[2]
+            ));
+        }
+    }
+    if motions.is_empty() {
+        return Ok(());
+    }
+    Err(SynthesisError::FreeBodies {
+        bodies: (0..nb).filter(|&b| free[b]).map(|b| bodies[b].name.clone()).collect(),
+        motions,
+    })
+}
+
+// ================================================================================================
+// Analyses at a pose (method.md §5)
+// ================================================================================================
+
+/// Factor of the machine stiffness `K = L Lᵀ`, reused by statics and modes.
+pub enum MachineFactor {
+    /// Dense Cholesky.
+    Dense(faer::linalg::solvers::Llt<f64>),
+    /// Sparse Cholesky.
+    Sparse(Cholesky),
+}
+
+impl MachineFactor {
+    /// Solves `K X = B` (`B`: `n_dof × k`).
+    pub fn solve(&self, b: MatRef<'_, f64>) -> Result<Mat<f64>, SynthesisError> {
+        match self {
+            MachineFactor::Dense(l) => Ok(l.solve(b)),
+            MachineFactor::Sparse(c) => {
+                c.solve(b).map_err(|source| SynthesisError::Solve { what: "static solve", source })
+            }
+        }
+    }
+}
+
+impl Machine {
+    /// Cholesky factor of `K` (error if `K` is not positive definite).
+    pub fn factor(&self) -> Result<MachineFactor, SynthesisError> {
+        match &self.k {
+            MachineMatrix::Dense(k) => match k.llt(Side::Lower) {
+                Ok(l) => Ok(MachineFactor::Dense(l)),
+                Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
+                    Err(SynthesisError::NotPositiveDefinite { dof: index })
+                }
+            },
+            MachineMatrix::Sparse(k) => match Cholesky::factor(k.as_ref(), Par::Seq) {
+                Ok(c) => Ok(MachineFactor::Sparse(c)),
+                Err(SolveError::NotPositiveDefinite { column }) => {
+                    Err(SynthesisError::NotPositiveDefinite { dof: column })
+                }
+                Err(source) => Err(SynthesisError::Solve { what: "machine Cholesky", source }),
+            },
+        }
+    }
+
+    /// Global DOFs of a site's six `(ε, ξ)` (global frame); `None` = fixed.
+    pub fn site_dofs(&self, site: Site) -> Result<[Option<usize>; 6], SynthesisError> {
+        let map = self.dof_map.get(site.body).ok_or_else(|| SynthesisError::BadBody {
+            joint: "(tool)".into(),
+            body: site.body,
+            count: self.dof_map.len(),
+        })?;
+        let d = self.attachments[site.body].get(site.attachment).ok_or_else(|| {
+            SynthesisError::BadAttachment {
+                body: self.names[site.body].clone(),
+                attachment: site.attachment,
+                count: self.attachments[site.body].len(),
+            }
+        })?;
+        Ok(std::array::from_fn(|c| map[d[c]]))
+    }
+
+    /// Block coordinates of body `body` (body frame, as in its [`BodyBlock`]) from a global
+    /// vector `x` (`n_dof`): fixed DOFs are zero, attachment DOFs rotated back by `R_bᵀ`.
+    /// Expand them with [`BodyBlock::to_model`].
+    pub fn body_coordinates(&self, body: usize, x: &[f64]) -> Result<Vec<f64>, SynthesisError> {
+        if x.len() != self.n_dof {
+            return Err(SynthesisError::Params {
+                name: "x",
+                reason: format!("length {} but the machine has {} DOFs", x.len(), self.n_dof),
+            });
+        }
+        let map = self.dof_map.get(body).ok_or_else(|| SynthesisError::BadBody {
+            joint: "(shape)".into(),
+            body,
+            count: self.dof_map.len(),
+        })?;
+        let mut out: Vec<f64> = map.iter().map(|g| g.map_or(0.0, |g| x[g])).collect();
+        rotate_vector(&mut out, &self.rotated[body], &self.poses[body].r, true);
+        Ok(out)
+    }
+}
+
+/// Compliance at the tool point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ToolCompliance {
+    /// 6×6 compliance (global frame, at the tool attachment point): column `j` is the
+    /// displacement `(ε, ξ)` under a unit force (N, `j < 3`) or moment (N·m) `j`. Units m/N,
+    /// rad/N, m/(N·m), rad/(N·m).
+    pub c: [[f64; 6]; 6],
+    /// `[1/c_xx, 1/c_yy, 1/c_zz] · 10⁻⁶` (N/µm): the paper's `k_x, k_y, k_z`.
+    pub k_n_per_um: [f64; 3],
+}
+
+/// Tool-point compliance (method.md §5): unit forces and moments at the tool site's virtual
+/// node, one Cholesky of `K`, six solves. Error if `K` is not positive definite. A fixed tool
+/// DOF has zero compliance.
+pub fn tool_compliance(machine: &Machine, tool: Site) -> Result<ToolCompliance, SynthesisError> {
+    let f = machine.factor()?;
+    tool_compliance_with(machine, &f, tool)
+}
+
+/// [`tool_compliance`] with a factor of `K` already computed.
+pub fn tool_compliance_with(
+    machine: &Machine,
+    factor: &MachineFactor,
+    tool: Site,
+) -> Result<ToolCompliance, SynthesisError> {
+    let dofs = machine.site_dofs(tool)?;
+    let mut rhs = Mat::<f64>::zeros(machine.n_dof, 6);
+    for (j, g) in dofs.iter().enumerate() {
+        if let Some(g) = g {
+            rhs[(*g, j)] = 1.0;
+        }
+    }
+    let u = factor.solve(rhs.as_ref())?;
+    let c: [[f64; 6]; 6] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| match dofs[i] {
+            Some(g) => u[(g, j)],
+            None => 0.0,
+        })
+    });
+    let k_n_per_um = std::array::from_fn(|i| 1e-6 / c[i][i]);
+    Ok(ToolCompliance { c, k_n_per_um })
+}
+
+/// Parameters of [`modes`].
+#[derive(Clone, Debug)]
+pub struct ModeParams {
+    /// Number of lowest modes (≥ 1, ≤ `n_dof`).
+    pub count: usize,
+    /// Largest accepted relative residual `‖Kφ − λMφ‖ / ‖Kφ‖` (default 1e-8; dense pairs come
+    /// out at ~1e-13, Lanczos pairs at its own tolerance, set to this one).
+    pub tolerance: f64,
+    /// Settings of the sparse Lanczos solver (`count`, `tolerance` overwritten).
+    pub eigen: EigenParams,
+}
+
+impl Default for ModeParams {
+    fn default() -> Self {
+        ModeParams {
+            count: 10,
+            tolerance: 1e-8,
+            eigen: EigenParams { par: Par::Seq, par_spmm: Par::Seq, ..EigenParams::default() },
+        }
+    }
+}
+
+/// Lowest modes of a machine.
+#[derive(Clone, Debug)]
+pub struct Modes {
+    /// `λ = ω²` (rad²/s²), ascending.
+    pub eigenvalues: Vec<f64>,
+    /// `f = √λ / 2π` (Hz).
+    pub frequencies_hz: Vec<f64>,
+    /// `‖Kφ − λMφ‖₂ / ‖Kφ‖₂` per mode.
+    pub relative_residuals: Vec<f64>,
+    /// Shapes in global DOFs, `n_dof × count`, mass-normalised (`ΦᵀMΦ = I`). Per body:
+    /// [`Machine::body_coordinates`], then [`BodyBlock::to_model`].
+    pub vectors: Mat<f64>,
+}
+
+/// `‖Kφ − λMφ‖ / ‖Kφ‖` for a dense or sparse pair.
+fn residual(k: &MachineMatrix, m: &MachineMatrix, phi: &[f64], lambda: f64) -> f64 {
+    let mul = |a: &MachineMatrix| -> Vec<f64> {
+        let n = phi.len();
+        let mut y = vec![0.0; n];
+        match a {
+            MachineMatrix::Dense(a) => {
+                for (j, &p) in phi.iter().enumerate() {
+                    let c = a.col(j);
+                    for i in 0..n {
+                        y[i] += c[i] * p;
+                    }
+                }
+            }
+            MachineMatrix::Sparse(a) => {
+                for (j, &p) in phi.iter().enumerate() {
+                    let rows = a.symbolic().row_idx_of_col_raw(j);
+                    for (&i, &v) in rows.iter().zip(a.val_of_col(j)) {
+                        y[i] += v * p;
+                    }
+                }
+            }
+        }
+        y
+    };
+    let kp = mul(k);
+    let mp = mul(m);
+    let r: f64 = kp.iter().zip(&mp).map(|(a, b)| (a - lambda * b).powi(2)).sum::<f64>().sqrt();
+    let d: f64 = kp.iter().map(|a| a * a).sum::<f64>().sqrt();
+    r / d.max(f64::MIN_POSITIVE)
+}
+
+/// The `count` lowest modes (method.md §5): dense `K`, `M` by the dense symmetric-definite
+/// pencil ([`crate::solve::dense::generalized_eigen`]); sparse by shift-invert Lanczos
+/// ([`crate::solve::lanczos::lowest_eigenpairs`]). Every pair's residual is checked against
+/// `params.tolerance`.
+pub fn modes(machine: &Machine, params: &ModeParams) -> Result<Modes, SynthesisError> {
+    let n = machine.n_dof;
+    if params.count == 0 || params.count > n {
+        return Err(SynthesisError::Params {
+            name: "count",
+            reason: format!("{} modes requested from {n} DOFs", params.count),
+        });
+    }
+    if !(params.tolerance > 0.0 && params.tolerance < 1.0) {
+        return Err(SynthesisError::Params {
+            name: "tolerance",
+            reason: format!("must lie in (0, 1), got {}", params.tolerance),
+        });
+    }
+    let count = params.count;
+    let (values, vectors) = match (&machine.k, &machine.m) {
+        (MachineMatrix::Dense(k), MachineMatrix::Dense(m)) => {
+            let e = generalized_eigen(k.as_ref(), m.as_ref())
+                .map_err(|source| SynthesisError::Solve { what: "dense modes", source })?;
+            let v = e.vectors.subcols(0, count).to_owned();
+            (e.values[..count].to_vec(), v)
+        }
+        (MachineMatrix::Sparse(k), MachineMatrix::Sparse(m)) => {
+            let p = EigenParams { count, tolerance: params.tolerance, ..params.eigen };
+            let e = lowest_eigenpairs(k.as_ref(), m.as_ref(), &p)
+                .map_err(|source| SynthesisError::Solve { what: "sparse modes", source })?;
+            (e.values, e.vectors)
+        }
+        _ => {
+            return Err(SynthesisError::Params {
+                name: "machine",
+                reason: "K and M must both be dense or both sparse".into(),
+            })
+        }
+    };
+    finish_modes(machine, values, vectors, params.tolerance)
+}
+
+fn finish_modes(
+    machine: &Machine,
+    values: Vec<f64>,
+    vectors: Mat<f64>,
+    tolerance: f64,
+) -> Result<Modes, SynthesisError> {
+    let mut relative_residuals = Vec::with_capacity(values.len());
+    for (j, &l) in values.iter().enumerate() {
+        let phi: Vec<f64> = vectors.col(j).iter().copied().collect();
+        let r = residual(&machine.k, &machine.m, &phi, l);
+        if !(r <= tolerance) {
+            return Err(SynthesisError::Residual { mode: j, residual: r, tolerance });
+        }
+        relative_residuals.push(r);
+    }
+    let frequencies_hz =
+        values.iter().map(|&l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI)).collect();
+    Ok(Modes { eigenvalues: values, frequencies_hz, relative_residuals, vectors })
+}
+
+// ================================================================================================
+// Lagrange-multiplier form (Eq. 19–21), the checked alternative
+// ================================================================================================
+
+/// Statics and frequencies of [`lagrange_form`].
+#[derive(Clone, Debug)]
+pub struct LagrangeSolution {
+    /// Tool compliance (global frame), as [`ToolCompliance::c`].
+    pub compliance: [[f64; 6]; 6],
+    /// Lowest `count` eigenvalues `λ = ω²` (rad²/s²).
+    pub eigenvalues: Vec<f64>,
+    /// Total DOFs `[U; U_J]` and constraints (rows of `C`).
+    pub sizes: (usize, usize),
+}
+
+/// The machine in the paper's Lagrange form (Eq. 19–21), dense only: every body's block
+/// (attachments rotated to global) and every spring's two joint nodes (6 DOFs each, massless;
+/// a grounded side has no node) are separate DOFs, `K = diag(K_b, K_J)`, `M = diag(M_b, 0)`;
+/// constraints `C U = 0`: `U_site − U_J = 0` per spring side, `U_a − U_b = 0` per rigid
+/// connection (`U_a = 0` to ground). Statics: the KKT system
+/// `[[K, Cᵀ], [C, 0]] [U; λ] = [F; 0]` (full-pivoting LU; `C` scaled by `max K_ii` to balance
+/// the system, which does not change the solution); frequencies: null-space method,
+/// `Z` = orthonormal basis of `ker C` (SVD), `(Zᵀ K Z − λ Zᵀ M Z) y = 0`.
+///
+/// For tests of [`assemble`]: same sites checks are not repeated here.
+pub fn lagrange_form(
+    bodies: &[&BodyBlock],
+    poses: &[Pose],
+    connections: &[Connection],
+    tool: Site,
+    count: usize,
+) -> Result<LagrangeSolution, SynthesisError> {
+    let nb = bodies.len();
+    if poses.len() != nb {
+        return Err(SynthesisError::PoseCount { bodies: nb, poses: poses.len() });
+    }
+    let mut offsets = Vec::with_capacity(nb);
+    let mut n_u = 0;
+    let mut rotated_k = Vec::with_capacity(nb);
+    let mut rotated_m = Vec::with_capacity(nb);
+    for (b, body) in bodies.iter().enumerate() {
+        let sets = body.distinct_sets()?;
+        let (BlockMatrix::Dense(k), BlockMatrix::Dense(m)) = (&body.k, &body.m) else {
+            return Err(SynthesisError::InvalidInput {
+                body: body.name.clone(),
+                reason: "the Lagrange form is implemented for dense blocks only".into(),
+            });
+        };
+        rotated_k.push(rotate_dense(k, &sets, &poses[b].r));
+        rotated_m.push(rotate_dense(m, &sets, &poses[b].r));
+        offsets.push(n_u);
+        n_u += k.nrows();
+    }
+    let site = |s: Site| -> Result<[usize; 6], SynthesisError> {
+        let body = bodies.get(s.body).ok_or_else(|| SynthesisError::BadBody {
+            joint: "(lagrange)".into(),
+            body: s.body,
+            count: nb,
+        })?;
+        let d = body.attachments.get(s.attachment).ok_or_else(|| {
+            SynthesisError::BadAttachment {
+                body: body.name.clone(),
+                attachment: s.attachment,
+                count: body.attachments.len(),
+            }
+        })?;
+        Ok(d.map(|i| offsets[s.body] + i))
+    };
+    // joint nodes and constraint rows
+    let mut n_j = 0;
+    let mut springs: Vec<(Option<usize>, Option<usize>, Mat6)> = Vec::new();
+    let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+    for c in connections {
+        match c {
+            Connection::Spring { a, b, k, .. } => {
+                let mut node = |s: &Option<Site>| -> Result<Option<usize>, SynthesisError> {
+                    match s {
+                        None => Ok(None),
+                        Some(s) => {
+                            let d = site(*s)?;
+                            let j0 = n_u + n_j;
+                            n_j += 6;
+                            for (c, &dc) in d.iter().enumerate() {
+                                rows.push(vec![(dc, 1.0), (j0 + c, -1.0)]);
+                            }
+                            Ok(Some(j0))
+                        }
+                    }
+                };
+                let ja = node(a)?;
+                let jb = node(b)?;
+                springs.push((ja, jb, *k));
+            }
+            Connection::Rigid { a, b, .. } => {
+                let da = a.map(site).transpose()?;
+                let db = b.map(site).transpose()?;
+                for c in 0..6 {
+                    let mut row = Vec::new();
+                    if let Some(d) = da {
+                        row.push((d[c], 1.0));
+                    }
+                    if let Some(d) = db {
+                        row.push((d[c], -1.0));
+                    }
+                    rows.push(row);
+                }
+            }
+        }
+    }
+    let n = n_u + n_j;
+    let nc = rows.len();
+    let mut k = Mat::<f64>::zeros(n, n);
+    let mut m = Mat::<f64>::zeros(n, n);
+    for b in 0..nb {
+        let o = offsets[b];
+        let (kb, mb) = (&rotated_k[b], &rotated_m[b]);
+        for j in 0..kb.ncols() {
+            for i in 0..kb.nrows() {
+                k[(o + i, o + j)] = kb[(i, j)];
+                m[(o + i, o + j)] = mb[(i, j)];
+            }
+        }
+    }
+    for (ja, jb, kj) in &springs {
+        for i in 0..6 {
+            for j in 0..6 {
+                let v = kj[i][j];
+                for (x, y, s) in [(ja, ja, 1.0), (jb, jb, 1.0), (ja, jb, -1.0), (jb, ja, -1.0)] {
+                    if let (Some(x), Some(y)) = (x, y) {
+                        k[(x + i, y + j)] += s * v;
+                    }
+                }
+            }
+        }
+    }
+    let scale_c = (0..n).fold(0.0f64, |s, i| s.max(k[(i, i)].abs())).max(1.0);
+    let mut c = Mat::<f64>::zeros(nc, n);
+    for (r, row) in rows.iter().enumerate() {
+        for &(j, v) in row {
+            c[(r, j)] += v;
+        }
+    }
+    // statics: KKT
+    let mut kkt = Mat::<f64>::zeros(n + nc, n + nc);
+    for j in 0..n {
+        for i in 0..n {
+            kkt[(i, j)] = k[(i, j)];
+        }
+    }
+    for r in 0..nc {
+        for j in 0..n {
+            kkt[(n + r, j)] = scale_c * c[(r, j)];
+            kkt[(j, n + r)] = scale_c * c[(r, j)];
+        }
+    }
+    let dt = site(tool)?;
+    let mut rhs = Mat::<f64>::zeros(n + nc, 6);
+    for (j, &d) in dt.iter().enumerate() {
+        rhs[(d, j)] = 1.0;
+    }
+    let x = kkt.full_piv_lu().solve(rhs.as_ref());
+    let compliance = std::array::from_fn(|i| std::array::from_fn(|j| x[(dt[i], j)]));
+    // frequencies: null space of C
+    let svd = c.svd().map_err(|_| SynthesisError::Solve {
+        what: "SVD of the constraint matrix",
+        source: SolveError::DenseEigenNoConvergence,
+    })?;
+    let sv = svd.S().column_vector();
+    let smax = (0..sv.nrows()).fold(0.0f64, |m, i| m.max(sv[i]));
+    let rank = (0..sv.nrows()).filter(|&i| sv[i] > 1e-12 * smax * n as f64).count();
+    let v = svd.V();
+    let z = v.subcols(rank, n - rank).to_owned();
+    let kz = z.transpose() * &k * &z;
+    let mz = z.transpose() * &m * &z;
+    let e = generalized_eigen(kz.as_ref(), mz.as_ref())
+        .map_err(|source| SynthesisError::Solve { what: "Lagrange-form modes", source })?;
+    let count = count.min(e.values.len());
+    Ok(LagrangeSolution { compliance, eigenvalues: e.values[..count].to_vec(), sizes: (n, nc) })
 }

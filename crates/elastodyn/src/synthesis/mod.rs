@@ -4,3 +4,7 @@
 
 pub mod machine;
 pub mod rbe3;
+pub mod reduced;
+
+#[cfg(test)]
+mod tests;
