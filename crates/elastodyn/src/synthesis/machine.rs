@@ -30,7 +30,7 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, MatRef, Par, Side};
 
 use crate::joint::Mat6;
-use crate::kinematics::transform::{cross, mat_t_vec, mat_vec, norm, scale, skew, sub};
+use crate::kinematics::transform::{add, cross, mat_t_vec, mat_vec, norm, scale, skew, sub};
 use crate::kinematics::{Mat3, Pose, Vec3};
 use crate::solve::dense::generalized_eigen;
 use crate::solve::lanczos::{lowest_eigenpairs, EigenParams};
@@ -532,8 +532,9 @@ pub const FREE_MOTION_TOLERANCE: f64 = 1e-12;
 /// motions as null space), with zero energy in every spring and satisfying every rigid
 /// connection. These are the null vectors of the small quadratic form
 /// `Q(α) = Σ_springs ΔUᵀ k ΔU + s Σ_rigid |ΔU|²` (`ΔU` the difference of the two sites'
-/// rigid-motion displacements, a grounded side contributing zero; rotations scaled by the
-/// machine size so every entry is N/m; `s` the largest spring entry). Eigenvalues of `Q`
+/// rigid-motion displacements, a grounded side contributing zero; each body's motion taken
+/// about the mean of its attachment points, rotations scaled by the machine size so every
+/// entry is N/m; `s` the largest spring entry). Eigenvalues of `Q`
 /// (`6 n_bodies` square) below [`FREE_MOTION_TOLERANCE`] × its largest one are free motions;
 /// the error names the bodies taking part and each motion (translation direction, or rotation
 /// axis and a point on it).
@@ -842,10 +843,18 @@ fn free_motion_check(
         return Ok(());
     }
     let l = size;
-    // Site motion (scaled): U' = G α, α = [t; L θ] (global rigid motion about the global
-    // origin), U' = [ε; L ξ] = [t − [x]× α_r / L; α_r].
-    let g_of = |x: Vec3| -> [[f64; 6]; 6] {
-        let s = skew(x);
+    // Reference point of each body: the mean of its attachment points (global).
+    let centres: Vec<Vec3> = points
+        .iter()
+        .map(|p| {
+            let n = p.len().max(1) as f64;
+            p.iter().fold([0.0; 3], |a, x| [a[0] + x[0] / n, a[1] + x[1] / n, a[2] + x[2] / n])
+        })
+        .collect();
+    // Site motion (scaled): U' = G α, α = [t; L θ] (rigid motion of body b about its centre
+    // c_b, global directions), U' = [ε; L ξ] = [t − [x − c_b]× α_r / L; α_r].
+    let g_of = |b: usize, x: Vec3| -> [[f64; 6]; 6] {
+        let s = skew(sub(x, centres[b]));
         let mut g = [[0.0; 6]; 6];
         for a in 0..6 {
             g[a][a] = 1.0;
@@ -889,7 +898,7 @@ fn free_motion_check(
         let kk = k.map(scaled).unwrap_or(pen);
         let sides: Vec<(usize, [[f64; 6]; 6], f64)> = [(a, 1.0), (b, -1.0)]
             .into_iter()
-            .filter_map(|(s, sg)| s.map(|s| (s.body, g_of(points[s.body][s.attachment]), sg)))
+            .filter_map(|(s, sg)| s.map(|s| (s.body, g_of(s.body, points[s.body][s.attachment]), sg)))
             .collect();
         for (bi, gi, si) in &sides {
             for (bj, gj, sj) in &sides {
@@ -943,11 +952,13 @@ fn free_motion_check(
         let th = [v[6 * best + 3], v[6 * best + 4], v[6 * best + 5]];
         let (nt, nth) = (norm(t), norm(th));
         let name = &bodies[best].name;
-        if nth > nt {
+        // A null vector with any rotation content (beyond rounding) is a rotation (or screw)
+        // about an axis; translations have θ = 0 to rounding.
+        if nth > 1e-6 * nt {
             let axis = scale(1.0 / nth, th);
-            // θ = th / L; a point on the axis: p = θ × t / |θ|²
+            // θ = th / L; the point of the axis nearest the centre: p = c + θ × t / |θ|²
             let theta = scale(1.0 / l, th);
-            let p = scale(1.0 / (nth / l).powi(2), cross(theta, t));
+            let p = add(centres[best], scale(1.0 / (nth / l).powi(2), cross(theta, t)));
             motions.push(format!(
                 "`{name}` rotates about [{:.3}, {:.3}, {:.3}] through [{:.4}, {:.4}, {:.4}] m",
                 axis[0], axis[1], axis[2], p[0], p[1], p[2]
@@ -1099,8 +1110,11 @@ pub fn tool_compliance_with(
 pub struct ModeParams {
     /// Number of lowest modes (≥ 1, ≤ `n_dof`).
     pub count: usize,
-    /// Largest accepted relative residual `‖Kφ − λMφ‖ / ‖Kφ‖` (default 1e-8; dense pairs come
-    /// out at ~1e-13, Lanczos pairs at its own tolerance, set to this one).
+    /// Largest accepted relative residual `‖Kφ − λMφ‖ / ‖Kφ‖` (default 1e-6). A backward-stable
+    /// solver reaches `~ε λ_max / λ` in this measure (`Kφ` of a soft mode is a cancellation of
+    /// entries of size `‖K‖`): ~1e-13 for a balanced machine, 4e-8 measured for stiff bodies
+    /// (E × 1000) on soft springs, `λ_max / λ ≈ 1e9`. Lanczos pairs are computed to this
+    /// tolerance in their own measure.
     pub tolerance: f64,
     /// Settings of the sparse Lanczos solver (`count`, `tolerance` overwritten).
     pub eigen: EigenParams,
@@ -1110,7 +1124,7 @@ impl Default for ModeParams {
     fn default() -> Self {
         ModeParams {
             count: 10,
-            tolerance: 1e-8,
+            tolerance: 1e-6,
             eigen: EigenParams { par: Par::Seq, par_spmm: Par::Seq, ..EigenParams::default() },
         }
     }
