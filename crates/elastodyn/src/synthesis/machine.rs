@@ -26,6 +26,9 @@
 //! makes the two sites' global DOFs one (or fixes the site when the other side is the ground).
 //! The result is symmetric, positive definite for a properly supported machine; a machine with
 //! an unrestrained motion is reported by the bodies that move freely.
+// Index loops over small fixed ranges (6×6 blocks) read better than iterator chains here.
+#![allow(clippy::needless_range_loop)]
+
 use faer::linalg::solvers::Solve;
 use faer::{Mat, MatRef, Par, Side};
 
@@ -102,6 +105,9 @@ pub struct Site {
 }
 
 /// A joint at a pose. `None` on a side is the ground (fixed).
+// The spring's inline 6×6 `k_J` makes the variants unequal in size; a few dozen connections
+// per machine make boxing pointless.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum Connection {
     /// A joint spring `k_J` (global frame, at the joint point, N/m, N/rad, N·m/rad), Eq. (14).
@@ -598,8 +604,7 @@ pub fn assemble(
             site_ok(name, s)?;
         }
         if let (Some(a), Some(b)) = (a, b) {
-            let distance =
-                norm(sub(points[a.body][a.attachment], points[b.body][b.attachment]));
+            let distance = norm(sub(points[a.body][a.attachment], points[b.body][b.attachment]));
             let tolerance = SITE_TOLERANCE * size;
             if distance > tolerance {
                 return Err(SynthesisError::SitesApart {
@@ -642,7 +647,8 @@ pub fn assemble(
             match (a, b) {
                 (Some(a), Some(b)) => {
                     for d in 0..6 {
-                        let (ra, rb) = (find(&mut parent, gid(*a, d)), find(&mut parent, gid(*b, d)));
+                        let (ra, rb) =
+                            (find(&mut parent, gid(*a, d)), find(&mut parent, gid(*b, d)));
                         if ra != rb {
                             parent[ra] = rb;
                             fixed[rb] |= fixed[ra];
@@ -694,7 +700,9 @@ pub fn assemble(
                     if v == 0.0 {
                         continue;
                     }
-                    for (x, y, sgn) in [(&da, &da, 1.0), (&db, &db, 1.0), (&da, &db, -1.0), (&db, &da, -1.0)] {
+                    for (x, y, sgn) in
+                        [(&da, &da, 1.0), (&db, &db, 1.0), (&da, &db, -1.0), (&db, &da, -1.0)]
+                    {
                         if let (Some(x), Some(y)) = (x, y) {
                             if let (Some(gi), Some(gj)) = (x[i], y[j]) {
                                 springs.push((gi, gj, sgn * v));
@@ -898,7 +906,9 @@ fn free_motion_check(
         let kk = k.map(scaled).unwrap_or(pen);
         let sides: Vec<(usize, [[f64; 6]; 6], f64)> = [(a, 1.0), (b, -1.0)]
             .into_iter()
-            .filter_map(|(s, sg)| s.map(|s| (s.body, g_of(s.body, points[s.body][s.attachment]), sg)))
+            .filter_map(|(s, sg)| {
+                s.map(|s| (s.body, g_of(s.body, points[s.body][s.attachment]), sg))
+            })
             .collect();
         for (bi, gi, si) in &sides {
             for (bj, gj, sj) in &sides {
@@ -920,12 +930,10 @@ fn free_motion_check(
             }
         }
     }
-    let evd = q
-        .self_adjoint_eigen(faer::Side::Lower)
-        .map_err(|_| SynthesisError::Solve {
-            what: "free-motion check",
-            source: crate::solve::sparse::SolveError::DenseEigenNoConvergence,
-        })?;
+    let evd = q.self_adjoint_eigen(faer::Side::Lower).map_err(|_| SynthesisError::Solve {
+        what: "free-motion check",
+        source: crate::solve::sparse::SolveError::DenseEigenNoConvergence,
+    })?;
     let s = evd.S().column_vector();
     let lmax = (0..n).fold(0.0f64, |m, i| m.max(s[i].abs()));
     let u = evd.U();
@@ -1176,11 +1184,25 @@ fn residual(k: &MachineMatrix, m: &MachineMatrix, phi: &[f64], lambda: f64) -> f
     r / d.max(f64::MIN_POSITIVE)
 }
 
-/// The `count` lowest modes (method.md §5): dense `K`, `M` by the dense symmetric-definite
-/// pencil ([`crate::solve::dense::generalized_eigen`]); sparse by shift-invert Lanczos
+/// The `count` lowest modes (method.md §5): dense `K`, `M` by a block Krylov space of
+/// `K⁻¹ M` on the Cholesky factor of `K` with Rayleigh–Ritz ([`dense_lowest`]; the full
+/// dense pencil of [`crate::solve::dense::generalized_eigen`] is both slower and, through
+/// faer's divide-and-conquer eigensolver, inaccurate on some ~350-DOF machines); sparse by
+/// shift-invert Lanczos
 /// ([`crate::solve::lanczos::lowest_eigenpairs`]). Every pair's residual is checked against
 /// `params.tolerance`.
 pub fn modes(machine: &Machine, params: &ModeParams) -> Result<Modes, SynthesisError> {
+    modes_with(machine, None, params)
+}
+
+/// [`modes`] reusing a factor of `K` (dense machines; ignored for sparse ones, whose Lanczos
+/// factors its own shifted matrix).
+pub fn modes_with(
+    machine: &Machine,
+    factor: Option<&MachineFactor>,
+    params: &ModeParams,
+) -> Result<Modes, SynthesisError> {
+    let own: MachineFactor;
     let n = machine.n_dof;
     if params.count == 0 || params.count > n {
         return Err(SynthesisError::Params {
@@ -1197,10 +1219,17 @@ pub fn modes(machine: &Machine, params: &ModeParams) -> Result<Modes, SynthesisE
     let count = params.count;
     let (values, vectors) = match (&machine.k, &machine.m) {
         (MachineMatrix::Dense(k), MachineMatrix::Dense(m)) => {
-            let e = generalized_eigen(k.as_ref(), m.as_ref())
-                .map_err(|source| SynthesisError::Solve { what: "dense modes", source })?;
-            let v = e.vectors.subcols(0, count).to_owned();
-            (e.values[..count].to_vec(), v)
+            let f = match factor {
+                Some(MachineFactor::Dense(f)) => f,
+                _ => {
+                    own = machine.factor()?;
+                    match &own {
+                        MachineFactor::Dense(f) => f,
+                        MachineFactor::Sparse(_) => unreachable!("dense machine"),
+                    }
+                }
+            };
+            dense_lowest(k, m, f, count, params.tolerance)
         }
         (MachineMatrix::Sparse(k), MachineMatrix::Sparse(m)) => {
             let p = EigenParams { count, tolerance: params.tolerance, ..params.eigen };
@@ -1228,7 +1257,7 @@ fn finish_modes(
     for (j, &l) in values.iter().enumerate() {
         let phi: Vec<f64> = vectors.col(j).iter().copied().collect();
         let r = residual(&machine.k, &machine.m, &phi, l);
-        if !(r <= tolerance) {
+        if r.is_nan() || r > tolerance {
             return Err(SynthesisError::Residual { mode: j, residual: r, tolerance });
         }
         relative_residuals.push(r);
@@ -1297,13 +1326,12 @@ pub fn lagrange_form(
             body: s.body,
             count: nb,
         })?;
-        let d = body.attachments.get(s.attachment).ok_or_else(|| {
-            SynthesisError::BadAttachment {
+        let d =
+            body.attachments.get(s.attachment).ok_or_else(|| SynthesisError::BadAttachment {
                 body: body.name.clone(),
                 attachment: s.attachment,
                 count: body.attachments.len(),
-            }
-        })?;
+            })?;
         Ok(d.map(|i| offsets[s.body] + i))
     };
     // joint nodes and constraint rows
@@ -1416,4 +1444,189 @@ pub fn lagrange_form(
         .map_err(|source| SynthesisError::Solve { what: "Lagrange-form modes", source })?;
     let count = count.min(e.values.len());
     Ok(LagrangeSolution { compliance, eigenvalues: e.values[..count].to_vec(), sizes: (n, nc) })
+}
+
+// ================================================================================================
+// Dense eigen-solvers for the per-pose path
+// ================================================================================================
+
+/// All eigenpairs of a small symmetric matrix (ascending), checked: faer's self-adjoint
+/// eigensolver, accepted when every pair satisfies `‖A u − s u‖ ≤ 1e-11 ‖A‖_max n`; else the
+/// cyclic Jacobi method (Golub & Van Loan, *Matrix Computations*, 4th ed., §8.5.3), which is
+/// accurate to rounding. (faer 0.24.4's divide-and-conquer path, used above 64 rows, returned
+/// pairs with residuals of 2e-4 ‖A‖ on a 357-DOF machine's pencil; see the tests.)
+pub(crate) fn sym_eigen(a: &Mat<f64>) -> (Vec<f64>, Mat<f64>) {
+    let n = a.nrows();
+    let amax = a.norm_max();
+    if let Ok(evd) = a.self_adjoint_eigen(Side::Lower) {
+        let s = evd.S().column_vector();
+        let u = evd.U();
+        let au = a * u;
+        let ok = (0..n).all(|j| {
+            let r = (0..n).fold(0.0f64, |m, i| m.max((au[(i, j)] - s[j] * u[(i, j)]).abs()));
+            r <= 1e-11 * amax * n as f64
+        });
+        if ok {
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by(|&x, &y| s[x].total_cmp(&s[y]));
+            let values = order.iter().map(|&j| s[j]).collect();
+            let vectors = Mat::from_fn(n, n, |i, j| u[(i, order[j])]);
+            return (values, vectors);
+        }
+    }
+    jacobi_eigen(a)
+}
+
+/// Cyclic Jacobi eigen-decomposition of a symmetric matrix (ascending eigenvalues).
+fn jacobi_eigen(a0: &Mat<f64>) -> (Vec<f64>, Mat<f64>) {
+    let n = a0.nrows();
+    let mut a = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (a0[(i, j)] + a0[(j, i)]));
+    let mut v = Mat::<f64>::identity(n, n);
+    for _sweep in 0..100 {
+        let mut off = 0.0;
+        let mut diag = 0.0;
+        for j in 0..n {
+            diag += a[(j, j)] * a[(j, j)];
+            for i in 0..j {
+                off += a[(i, j)] * a[(i, j)];
+            }
+        }
+        if off <= 1e-32 * diag || off == 0.0 {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                let apq = a[(p, q)];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[(k, p)], a[(k, q)]);
+                    a[(k, p)] = c * akp - s * akq;
+                    a[(k, q)] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[(p, k)], a[(q, k)]);
+                    a[(p, k)] = c * apk - s * aqk;
+                    a[(q, k)] = s * apk + c * aqk;
+                }
+                for k in 0..n {
+                    let (vkp, vkq) = (v[(k, p)], v[(k, q)]);
+                    v[(k, p)] = c * vkp - s * vkq;
+                    v[(k, q)] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&x, &y| a[(x, x)].total_cmp(&a[(y, y)]));
+    let values = order.iter().map(|&j| a[(j, j)]).collect();
+    let vectors = Mat::from_fn(n, n, |i, j| v[(i, order[j])]);
+    (values, vectors)
+}
+
+/// The `count` lowest eigenpairs of the dense pencil `(K, M)`, `K` SPD with Cholesky `llt`:
+/// block Krylov space of `K⁻¹ M` (M-orthonormal basis, classical Gram–Schmidt twice, Giraud et
+/// al., *Numer. Math.* 101 (2005) 87–100), Rayleigh–Ritz on the whole basis (`Vᵀ K V`, small,
+/// [`sym_eigen`]), extended block by block until every wanted pair has
+/// `‖Kφ − λMφ‖ / ‖Kφ‖ ≤ tol` (at most `n` columns, where it is exact).
+fn dense_lowest(
+    k: &Mat<f64>,
+    m: &Mat<f64>,
+    llt: &faer::linalg::solvers::Llt<f64>,
+    count: usize,
+    tol: f64,
+) -> (Vec<f64>, Mat<f64>) {
+    let n = k.nrows();
+    let b = (2 * count).clamp(8, 24).min(n);
+    let mut v = Mat::<f64>::zeros(n, 0);
+    let mut mv = Mat::<f64>::zeros(n, 0);
+    let mut kv = Mat::<f64>::zeros(n, 0);
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rand = move || {
+        seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = seed;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut x = Mat::<f64>::from_fn(n, b, |_, _| rand());
+    let mut target = (3 * count + b).min(n);
+    let mut best: Option<(Vec<f64>, Mat<f64>)> = None;
+    loop {
+        // M-orthonormalise x against v (classical Gram–Schmidt, twice), then within the block
+        // by the eigen-decomposition of its Gram matrix (twice; near-dependent directions
+        // dropped): x ← x U Λ^{-½}.
+        for _ in 0..2 {
+            if v.ncols() > 0 {
+                let c = mv.transpose() * &x;
+                x -= &v * &c;
+            }
+        }
+        let mut ok_block = true;
+        for pass in 0..2 {
+            let mx = m * &x;
+            let g = x.transpose() * &mx;
+            let (gs, gu) = sym_eigen(&g);
+            let gmax = gs.iter().fold(0.0f64, |a, &b| a.max(b));
+            let keep: Vec<usize> = (0..gs.len())
+                .filter(|&i| gs[i] > if pass == 0 { 1e-20 } else { 1e-2 } * gmax && gs[i] > 0.0)
+                .collect();
+            if keep.is_empty() || gmax.is_nan() || gmax <= 0.0 {
+                ok_block = false;
+                break;
+            }
+            let w = Mat::<f64>::from_fn(gs.len(), keep.len(), |r, c| {
+                gu[(r, keep[c])] / gs[keep[c]].sqrt()
+            });
+            x = &x * &w;
+            if pass == 0 && v.ncols() > 0 {
+                let c = mv.transpose() * &x;
+                x -= &v * &c;
+            }
+        }
+        let cols = x.ncols();
+        if !ok_block || cols == 0 {
+            // invariant subspace: restart with a random block
+            if v.ncols() >= n {
+                break;
+            }
+            x = Mat::<f64>::from_fn(n, b, |_, _| rand());
+            continue;
+        }
+        let take = cols.min(n - v.ncols());
+        let xb = x.subcols(0, take).to_owned();
+        let mxb = m * &xb;
+        let kxb = k * &xb;
+        let nv = v.ncols();
+        v = Mat::from_fn(n, nv + take, |i, j| if j < nv { v[(i, j)] } else { xb[(i, j - nv)] });
+        mv = Mat::from_fn(n, nv + take, |i, j| if j < nv { mv[(i, j)] } else { mxb[(i, j - nv)] });
+        kv = Mat::from_fn(n, nv + take, |i, j| if j < nv { kv[(i, j)] } else { kxb[(i, j - nv)] });
+        if v.ncols() >= target || v.ncols() >= n {
+            let a = v.transpose() * &kv;
+            let a = Mat::<f64>::from_fn(a.nrows(), a.ncols(), |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
+            let (s, u) = sym_eigen(&a);
+            let c = count.min(s.len());
+            let us = u.subcols(0, c).to_owned();
+            let phi = &v * &us;
+            let kphi = &kv * &us;
+            let mphi = &mv * &us;
+            let ok = (0..c).all(|j| {
+                let r = (kphi.col(j) - mphi.col(j) * faer::Scale(s[j])).norm_l2();
+                r <= tol * kphi.col(j).norm_l2()
+            });
+            best = Some((s[..c].to_vec(), phi));
+            if (ok && c == count) || v.ncols() >= n {
+                break;
+            }
+            target = (target + b).min(n);
+        }
+        x = llt.solve(&mxb);
+    }
+    best.unwrap_or_else(|| (Vec::new(), Mat::zeros(n, 0)))
 }

@@ -32,6 +32,9 @@
 //! `½ ẋᵀ M_p ẋ` with `M_p = [[m I, −m [a]×], [m [a]×, I_c − m [a]×²]]`, `a = c − p`
 //! (parallel-axis theorem; e.g. Shabana, *Dynamics of Multibody Systems*, 3rd ed., §3.4).
 
+// Index loops over small fixed ranges (6×6 blocks) read better than iterator chains here.
+#![allow(clippy::needless_range_loop)]
+
 use faer::linalg::solvers::Solve;
 use faer::sparse::Triplet;
 use faer::Mat;
@@ -186,7 +189,7 @@ fn eliminate(
     let w: f64 = vn.weights.iter().sum();
     let ell = (vn.inertia_eigenvalues.iter().sum::<f64>() / w).sqrt();
     let (picked, ratio) = pivot_columns(&vn.c_v, ell);
-    if !(ratio > PIVOT_TOLERANCE) {
+    if ratio.is_nan() || ratio <= PIVOT_TOLERANCE {
         return Err(SynthesisError::SingularJunction {
             body: body.to_string(),
             junction: junction.to_string(),
@@ -340,13 +343,14 @@ pub fn reduced_block(
                 } else {
                     f64::NAN
                 };
-                let (vn, index) = rc.sliding_patch(at.junction, s, Some(at.point)).map_err(
-                    |source| SynthesisError::Reduce {
-                        body: name.to_string(),
-                        junction: g.name.clone(),
-                        source,
-                    },
-                )?;
+                let (vn, index) =
+                    rc.sliding_patch(at.junction, s, Some(at.point)).map_err(|source| {
+                        SynthesisError::Reduce {
+                            body: name.to_string(),
+                            junction: g.name.clone(),
+                            source,
+                        }
+                    })?;
                 let r = eliminate(name, &g.name, &vn, &index)?;
                 (r.d, Some(r))
             }
@@ -450,8 +454,7 @@ pub fn add_point_mass(
     if !(mass.is_finite() && mass >= 0.0) {
         return Err(bad(format!("point mass {mass} kg must be finite and ≥ 0")));
     }
-    if !center.iter().all(|x| x.is_finite()) || !inertia.iter().flatten().all(|x| x.is_finite())
-    {
+    if !center.iter().all(|x| x.is_finite()) || !inertia.iter().flatten().all(|x| x.is_finite()) {
         return Err(bad("point-mass centre or inertia is not finite".into()));
     }
     let scale = inertia.iter().flatten().fold(0.0f64, |s, x| s.max(x.abs()));

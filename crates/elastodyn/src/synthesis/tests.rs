@@ -25,7 +25,7 @@ use crate::joint::{rotate_stiffness, Mat6};
 use crate::kinematics::transform::{mat_mul, mat_vec, rot_axis_angle, transpose};
 use crate::kinematics::{Mat3, Pose, Vec3};
 use crate::mesh::primitive::{box_mesh, BoxParams};
-use crate::mesh::TetKind;
+use crate::mesh::{SurfaceGroup, TetKind};
 use crate::reduce::{reduce, JunctionSpec, ReduceParams, ReducedComponent};
 
 const A: f64 = 0.1; // cube edge (m)
@@ -40,9 +40,13 @@ fn material(stiff: bool) -> Material {
 
 /// A TET10 cube `[0, A]³` (2 × 2 × 2 cells, 375 DOFs) reduced by CB with `p` modes.
 fn cube(stiff: bool, junctions: &[JunctionSpec], p: usize) -> ReducedComponent {
-    let mesh =
-        box_mesh(&BoxParams { size: [A; 3], origin: [0.0; 3], divisions: [2; 3], kind: TetKind::Tet10 })
-            .expect("valid box");
+    let mesh = box_mesh(&BoxParams {
+        size: [A; 3],
+        origin: [0.0; 3],
+        divisions: [2; 3],
+        kind: TetKind::Tet10,
+    })
+    .expect("valid box");
     reduce(&mesh, &material(stiff), junctions, &ReduceParams { modes: p, ..Default::default() })
         .expect("reduction")
 }
@@ -352,10 +356,10 @@ fn chain(q0: &Mat3) -> Chain {
             reduced_block(
                 &rc,
                 n,
-                &[Attachment { junction: 0, point: face(0.0) }, Attachment {
-                    junction: 1,
-                    point: face(A),
-                }],
+                &[
+                    Attachment { junction: 0, point: face(0.0) },
+                    Attachment { junction: 1, point: face(A) },
+                ],
             )
             .unwrap()
         })
@@ -574,11 +578,36 @@ fn surface_vs_condensed_junction() {
 #[test]
 #[ignore]
 fn timing_per_pose_350_dofs() {
-    let rc = cube(
-        false,
-        &[JunctionSpec::condensed("xmin"), JunctionSpec::condensed("xmax"), JunctionSpec::condensed("ymax")],
-        15,
-    );
+    let mut mesh = box_mesh(&BoxParams {
+        size: [A; 3],
+        origin: [0.0; 3],
+        divisions: [4, 2, 2],
+        kind: TetKind::Tet10,
+    })
+    .expect("valid box");
+    // a pad in the middle of the ymax face, disjoint from xmin and xmax
+    let g = mesh.groups["ymax"].clone();
+    let mut facets = Vec::new();
+    for f in 0..g.n_facets() {
+        let conn = g.facet(f);
+        let xc: f64 = conn.iter().map(|&a| mesh.nodes[a][0]).sum::<f64>() / conn.len() as f64;
+        if xc > 0.3 * A && xc < 0.7 * A {
+            facets.extend_from_slice(conn);
+        }
+    }
+    mesh.groups.insert("pad".into(), SurfaceGroup::new("pad", g.kind, facets));
+    let junctions = [
+        JunctionSpec::condensed("xmin"),
+        JunctionSpec::condensed("xmax"),
+        JunctionSpec::condensed("pad"),
+    ];
+    let rc = reduce(
+        &mesh,
+        &material(false),
+        &junctions,
+        &ReduceParams { modes: 15, ..Default::default() },
+    )
+    .expect("reduction");
     let nb = 11;
     let face = |x: f64| [x, A / 2.0, A / 2.0];
     let blocks: Vec<BodyBlock> = (0..nb)
@@ -586,10 +615,10 @@ fn timing_per_pose_350_dofs() {
             reduced_block(
                 &rc,
                 &format!("b{i}"),
-                &[Attachment { junction: 0, point: face(0.0) }, Attachment {
-                    junction: 1,
-                    point: face(A),
-                }],
+                &[
+                    Attachment { junction: 0, point: face(0.0) },
+                    Attachment { junction: 1, point: face(A) },
+                ],
             )
             .unwrap()
         })
@@ -609,6 +638,20 @@ fn timing_per_pose_350_dofs() {
         });
     }
     let params = ModeParams { count: 10, ..Default::default() };
+    // The full dense pencil (solve::dense::generalized_eigen, faer's divide-and-conquer
+    // eigensolver above 64 rows) on this machine: its own residual check fails.
+    {
+        let m = assemble(&bodies, &poses, &connections).unwrap();
+        if let (MachineMatrix::Dense(k), MachineMatrix::Dense(mm)) = (&m.k, &m.m) {
+            let t0 = Instant::now();
+            let e = crate::solve::dense::generalized_eigen(k.as_ref(), mm.as_ref()).unwrap();
+            eprintln!(
+                "generalized_eigen: {:.2} ms, worst residual of the 10 lowest {:.1e}",
+                1e3 * t0.elapsed().as_secs_f64(),
+                e.relative_residuals[..10].iter().fold(0.0f64, |a, &b| a.max(b))
+            );
+        }
+    }
     let reps = 20;
     let (mut t_asm, mut t_fac, mut t_sta, mut t_mod) = (0.0, 0.0, 0.0, 0.0);
     let mut n = 0;
@@ -620,7 +663,7 @@ fn timing_per_pose_350_dofs() {
         let t2 = Instant::now();
         let c = tool_compliance_with(&m, &f, site(nb - 1, 1)).unwrap();
         let t3 = Instant::now();
-        let md = modes(&m, &params).unwrap();
+        let md = modes_with(&m, Some(&f), &params).unwrap();
         let t4 = Instant::now();
         assert!(c.k_n_per_um[0] > 0.0 && md.frequencies_hz[0] > 0.0);
         n = m.n_dof;
