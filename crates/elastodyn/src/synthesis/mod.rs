@@ -5,3 +5,7 @@
 pub mod full;
 pub mod machine;
 pub mod rbe3;
+pub mod reduced;
+
+#[cfg(test)]
+mod tests;
