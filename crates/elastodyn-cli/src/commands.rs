@@ -30,6 +30,9 @@ enum Command {
     Static(StaticArgs),
     /// Reduce one part by component mode synthesis (Craig–Bampton or ICMS).
     Reduce(crate::reduce_cmd::ReduceArgs),
+    /// A machine model at one tool pose: joint coordinates, tool-point stiffness, frequencies
+    /// (reduced, and with --full the full FE reference).
+    Pose(crate::pose_cmd::PoseArgs),
     /// Benchmarks (figures for BENCHMARKS.md).
     #[command(subcommand)]
     Bench(crate::bench::Bench),
@@ -105,6 +108,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Modes(args) => modes(args),
         Command::Static(args) => statics(args),
         Command::Reduce(args) => crate::reduce_cmd::run(args),
+        Command::Pose(args) => crate::pose_cmd::run(args),
         Command::Bench(bench) => crate::bench::run(bench),
     }
 }

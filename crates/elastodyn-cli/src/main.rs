@@ -3,6 +3,7 @@
 
 mod bench;
 mod commands;
+mod pose_cmd;
 mod reduce_cmd;
 
 use std::process::ExitCode;

@@ -1,0 +1,734 @@
+//! A whole machine from its model file, evaluated at any pose (method.md §4 step 4 and §5):
+//! kinematics → body poses → synthesis of the reduced parts (or of the full parts, the
+//! reference) → the tool-point compliance and the lowest modes.
+//!
+//! [`MachineModel::load`] reads the meshes, reduces every body once (cached in `.npz` files,
+//! [`crate::reduce::file::load_or_reduce`]) and prepares what does not change with the pose:
+//! each body's attachments (one per joint side, the tool, and the junctions carrying point
+//! masses), the body blocks of bodies without sliding junctions, and the per-pose condensation
+//! of sliding strips ([`crate::reduce::sliding`]). [`MachineModel::evaluate`] then does, per
+//! pose: joint element frames moved with their bodies and the joint stiffnesses `k_J` (Eq.
+//! 12–14, the serial chain), blocks of the sliding bodies at the current patch positions,
+//! [`assemble`] (Eq. 10–11, 15–20 by elimination), [`tool_compliance_with`] and
+//! [`modes_with`]. [`MachineModel::evaluate_full`] does the same with the unreduced parts
+//! ([`crate::synthesis::full`]): the same joints, the same virtual-node relations.
+//!
+//! **Where each joint's spring sits.** At the joint's point: for R, U, S and rigid joints a point
+//! fixed in both bodies (the condensed junctions' virtual nodes are there, the model loader puts
+//! them there); for a P joint the point is fixed in the guide's body, and the sliding body's
+//! contact patch is centred under it (`s = axis · x`, body frame of the sliding body).
+//!
+//! **Joint element frames** move with the body each element follows
+//! ([`crate::model::ModelJoint::follows`]): `R_m = R_b R_b,homeᵀ R_m,home`.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
+use std::time::Instant;
+
+use faer::Mat;
+
+use crate::fe::assembly::AssemblyParams;
+use crate::joint::{JointError, JointModel, JointStiffness, Mat3};
+use crate::kinematics::mechanism::Mechanism;
+use crate::kinematics::solver::{SolverOptions, Target};
+use crate::kinematics::transform::{mat_mul, transpose};
+use crate::kinematics::trimule::{TriMule, TriMuleGeometry, WristBranch, BODY_NAMES};
+use crate::kinematics::{KinError, Pose, Vec3};
+use crate::mesh::gmsh::{read_msh, GmshError};
+use crate::mesh::{Mesh, MeshError};
+use crate::model::{BodyGeometry, KinematicsSolver, Model, ModelError, Side};
+use crate::reduce::file::{load_or_reduce, Provenance, ReducedFileError};
+use crate::reduce::sliding::SlidingCondensation;
+use crate::reduce::{JunctionKind, ReduceError, ReduceParams, ReducedComponent};
+use crate::synthesis::full::{FullAttachment, FullBody, Sliding, SynthesisFullError};
+use crate::synthesis::machine::{
+    assemble, modes_with, tool_compliance_with, BlockMatrix, BodyBlock, Connection, Expansion,
+    Machine, ModeParams, Modes, Site, SynthesisError, ToolCompliance,
+};
+use crate::synthesis::reduced::{add_point_mass, reduced_block, Attachment};
+
+/// Errors of [`MachineModel`]; each names the body or joint concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum MachineError {
+    /// The model file.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A body's mesh could not be read.
+    #[error("body `{body}`: {source}")]
+    MeshFile {
+        /// Body name.
+        body: String,
+        /// Cause (names the file and where in it).
+        source: GmshError,
+    },
+    /// A body's primitive mesh could not be built.
+    #[error("body `{body}`: mesh: {source}")]
+    Mesh {
+        /// Body name.
+        body: String,
+        /// Cause.
+        source: MeshError,
+    },
+    /// A body's reduction (or its cache file).
+    #[error("body `{body}`: reduction: {source}")]
+    Reduce {
+        /// Body name.
+        body: String,
+        /// Cause.
+        source: ReducedFileError,
+    },
+    /// A sliding junction's condensation.
+    #[error("body `{body}`: sliding junction: {source}")]
+    Sliding {
+        /// Body name.
+        body: String,
+        /// Cause.
+        source: ReduceError,
+    },
+    /// A joint's stiffness at the pose.
+    #[error("joint `{joint}`: {source}")]
+    Joint {
+        /// Joint name.
+        joint: String,
+        /// Cause.
+        source: JointError,
+    },
+    /// Kinematics: unreachable or singular pose, bad target.
+    #[error("kinematics: {0}")]
+    Kinematics(#[from] KinError),
+    /// Synthesis and its solvers.
+    #[error(transparent)]
+    Synthesis(#[from] SynthesisError),
+    /// The full reference's body blocks.
+    #[error(transparent)]
+    Full(#[from] SynthesisFullError),
+    /// The cache directory could not be created.
+    #[error("cannot create the cache directory {path}: {source}")]
+    CacheDir {
+        /// The directory.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// Something the model asks for that this evaluation does not support.
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+/// Settings of a machine evaluation.
+#[derive(Clone, Debug)]
+pub struct MachineParams {
+    /// Lowest modes computed at each pose (default 10).
+    pub modes: usize,
+    /// Strip modes kept per sliding junction in its per-pose condensation (default 20;
+    /// [`crate::reduce::sliding`]).
+    pub strip_modes: usize,
+    /// Joint stiffness model (default the serial chain).
+    pub joint_model: JointModel,
+    /// Directory of the reduced-model cache files (default: `.elastodyn-cache` beside the model
+    /// file).
+    pub cache_dir: Option<PathBuf>,
+    /// Base reduction settings (the body's `modes` and `method` from the model override them).
+    pub reduce: ReduceParams,
+    /// Mode solver settings (`count` is overwritten by `modes`).
+    pub mode_params: ModeParams,
+}
+
+impl Default for MachineParams {
+    fn default() -> Self {
+        MachineParams {
+            modes: 10,
+            strip_modes: 20,
+            joint_model: JointModel::SerialChain,
+            cache_dir: None,
+            reduce: ReduceParams::default(),
+            mode_params: ModeParams::default(),
+        }
+    }
+}
+
+/// How one attachment of a body finds its point at a pose.
+#[derive(Clone, Debug)]
+enum Place {
+    /// Fixed in the body (body frame, m).
+    Fixed(Vec3),
+    /// Under a point fixed in another body (`None` = the ground), given in that body's frame:
+    /// the P joint's guide point.
+    Under { other: Option<usize>, point: Vec3 },
+}
+
+#[derive(Clone, Debug)]
+struct Plan {
+    junction: usize,
+    place: Place,
+}
+
+/// What one body needs at a pose.
+struct BodyPlan {
+    attachments: Vec<Plan>,
+    /// `(attachment, mass index)` for each point mass.
+    masses: Vec<(usize, usize)>,
+    /// The block, when no attachment slides.
+    fixed: Option<BodyBlock>,
+    /// The sliding attachment and its condensation.
+    sliding: Option<(usize, SlidingCondensation)>,
+}
+
+/// Load-time facts of one body (for reports).
+#[derive(Clone, Debug)]
+pub struct BodyInfo {
+    /// Body name.
+    pub name: String,
+    /// Full-model DOFs.
+    pub full_dofs: usize,
+    /// Reduced coordinates of its reduced model (the strip of a sliding junction included).
+    pub reduced_dofs: usize,
+    /// Whether the reduced model came from the cache.
+    pub cached: bool,
+    /// Seconds spent reading the mesh and reducing (or loading) it.
+    pub seconds: f64,
+}
+
+/// Results at one pose.
+#[derive(Clone, Debug)]
+pub struct PoseResult {
+    /// Body poses (body → global), in model order.
+    pub poses: Vec<Pose>,
+    /// Joint coordinates of the R and P joints (rad, m), in model order (`None` for others).
+    pub joint_values: Vec<Option<f64>>,
+    /// Tool-point compliance and `k_x, k_y, k_z`.
+    pub compliance: ToolCompliance,
+    /// Lowest modes.
+    pub modes: Modes,
+    /// DOFs of the synthesized machine.
+    pub n_dof: usize,
+    /// Seconds: kinematics not included; blocks of sliding bodies and joint springs, assembly,
+    /// factorization + statics, modes.
+    pub seconds: [f64; 4],
+    /// The assembled machine (for mode-shape output).
+    pub machine: Machine,
+    /// The body blocks used (for mode-shape output).
+    pub blocks: Vec<BodyBlock>,
+}
+
+/// A machine model ready to be evaluated at any pose (module docs).
+pub struct MachineModel {
+    /// The validated model.
+    pub model: Model,
+    /// The mechanism of the model (general pose solver).
+    pub mechanism: Mechanism,
+    /// Meshes, by body.
+    pub meshes: Vec<Arc<Mesh>>,
+    /// Reduced components, by body.
+    pub reduced: Vec<Arc<ReducedComponent>>,
+    /// Load-time facts, by body.
+    pub info: Vec<BodyInfo>,
+    /// Settings.
+    pub params: MachineParams,
+    plans: Vec<BodyPlan>,
+    /// Per joint: the sites of its two sides (`None` = ground).
+    sites: Vec<(Option<Site>, Option<Site>)>,
+    tool: Site,
+    trimule: Option<TriMule>,
+    full: OnceLock<Result<Vec<FullBody>, String>>,
+}
+
+impl MachineModel {
+    /// Reads, reduces (or loads from the cache) and prepares a model file.
+    pub fn from_file(path: &Path, params: MachineParams) -> Result<Self, MachineError> {
+        let model = Model::from_file(path)?;
+        let mut params = params;
+        if params.cache_dir.is_none() {
+            let dir = path.parent().unwrap_or(Path::new("."));
+            params.cache_dir = Some(dir.join(".elastodyn-cache"));
+        }
+        Self::load(model, params)
+    }
+
+    /// Prepares a loaded model (module docs).
+    pub fn load(model: Model, params: MachineParams) -> Result<Self, MachineError> {
+        let mechanism = Mechanism::new(&model.mechanism_spec())?;
+        let trimule = match model.kinematics {
+            KinematicsSolver::TriMule => {
+                for (k, b) in model.bodies.iter().enumerate() {
+                    if BODY_NAMES.get(k) != Some(&b.name.as_str()) {
+                        return Err(MachineError::Unsupported(format!(
+                            "kinematics `trimule` needs the bodies {BODY_NAMES:?} in this order; \
+                             body {k} is `{}`",
+                            b.name
+                        )));
+                    }
+                }
+                Some(TriMule::new(TriMuleGeometry::default())?)
+            }
+            KinematicsSolver::General => None,
+        };
+        let cache_dir = params.cache_dir.clone().unwrap_or_else(|| PathBuf::from(".elastodyn-cache"));
+        std::fs::create_dir_all(&cache_dir)
+            .map_err(|source| MachineError::CacheDir { path: cache_dir.clone(), source })?;
+        // Meshes (shared between bodies using the same file).
+        let mut meshes: Vec<Arc<Mesh>> = Vec::with_capacity(model.bodies.len());
+        let mut seen: Vec<(PathBuf, f64, Arc<Mesh>)> = Vec::new();
+        let mut info = Vec::with_capacity(model.bodies.len());
+        let mut reduced = Vec::with_capacity(model.bodies.len());
+        for body in &model.bodies {
+            let t0 = Instant::now();
+            let mesh_err = |source| MachineError::Mesh { body: body.name.clone(), source };
+            let mesh = match &body.geometry {
+                BodyGeometry::MeshFile { path, scale } => {
+                    match seen.iter().find(|(p, s, _)| p == path && s == scale) {
+                        Some((_, _, m)) => m.clone(),
+                        None => {
+                            let m = read_msh(path, *scale).map_err(|source| {
+                                MachineError::MeshFile { body: body.name.clone(), source }
+                            })?;
+                            let m = Arc::new(m);
+                            seen.push((path.clone(), *scale, m.clone()));
+                            m
+                        }
+                    }
+                }
+                BodyGeometry::Primitive(p) => Arc::new(p.mesh().map_err(mesh_err)?),
+            };
+            let material = &model.materials[body.material].material;
+            let rp = ReduceParams {
+                modes: body.reduction.modes,
+                method: body.reduction.method,
+                ..params.reduce.clone()
+            };
+            let file = cache_dir.join(format!("{}.npz", sanitize(&body.name)));
+            let (rc, prov) = load_or_reduce(&file, &mesh, material, &body.junctions, &rp)
+                .map_err(|source| MachineError::Reduce { body: body.name.clone(), source })?;
+            info.push(BodyInfo {
+                name: body.name.clone(),
+                full_dofs: 3 * mesh.n_nodes(),
+                reduced_dofs: rc.n_reduced(),
+                cached: matches!(prov, Provenance::Cached),
+                seconds: t0.elapsed().as_secs_f64(),
+            });
+            meshes.push(mesh);
+            reduced.push(Arc::new(rc));
+        }
+        // Attachments: joint sides, the tool, mass junctions.
+        let nb = model.bodies.len();
+        let mut plans: Vec<Vec<Plan>> = vec![Vec::new(); nb];
+        let mut sites = Vec::with_capacity(model.joints.len());
+        for j in &model.joints {
+            let mut side = |body: Option<usize>, junction: Option<usize>, s: Side| -> Option<Site> {
+                let b = body?;
+                let junction = junction?;
+                let place = if j.sliding == Some(s) {
+                    let other = match s {
+                        Side::A => j.b,
+                        Side::B => j.a,
+                    };
+                    let point = match other {
+                        Some(o) => model.bodies[o].home.inverse_point(j.point),
+                        None => j.point,
+                    };
+                    Place::Under { other, point }
+                } else {
+                    Place::Fixed(model.bodies[b].home.inverse_point(j.point))
+                };
+                plans[b].push(Plan { junction, place });
+                Some(Site { body: b, attachment: plans[b].len() - 1 })
+            };
+            let a = side(j.a, j.junction_a, Side::A);
+            let b = side(j.b, j.junction_b, Side::B);
+            sites.push((a, b));
+        }
+        let t = &model.tool;
+        plans[t.body].push(Plan { junction: t.junction, place: Place::Fixed(t.point) });
+        let tool = Site { body: t.body, attachment: plans[t.body].len() - 1 };
+        let mut mass_plans = vec![Vec::new(); nb];
+        for (b, body) in model.bodies.iter().enumerate() {
+            for (mi, m) in body.masses.iter().enumerate() {
+                let existing = plans[b]
+                    .iter()
+                    .position(|p| p.junction == m.junction && matches!(p.place, Place::Fixed(_)));
+                let at = match existing {
+                    Some(a) => a,
+                    None => {
+                        let g = &reduced[b].junctions[m.junction];
+                        let point = g.reference.unwrap_or(g.centroid);
+                        plans[b].push(Plan { junction: m.junction, place: Place::Fixed(point) });
+                        plans[b].len() - 1
+                    }
+                };
+                mass_plans[b].push((at, mi));
+            }
+        }
+        // Blocks of the bodies that do not slide; condensations of those that do.
+        let mut body_plans = Vec::with_capacity(nb);
+        for (b, (attachments, masses)) in plans.into_iter().zip(mass_plans).enumerate() {
+            let name = &model.bodies[b].name;
+            let sliding: Vec<usize> = (0..attachments.len())
+                .filter(|&i| matches!(attachments[i].place, Place::Under { .. }))
+                .collect();
+            let mut plan = BodyPlan { attachments, masses, fixed: None, sliding: None };
+            match sliding.as_slice() {
+                [] => {
+                    let points: Vec<Attachment> = plan
+                        .attachments
+                        .iter()
+                        .map(|p| match p.place {
+                            Place::Fixed(x) => Attachment { junction: p.junction, point: x },
+                            Place::Under { .. } => unreachable!("filtered above"),
+                        })
+                        .collect();
+                    let mut block = reduced_block(&reduced[b], name, &points)?;
+                    add_masses(&mut block, &plan.masses, &model.bodies[b].masses)?;
+                    plan.fixed = Some(block);
+                }
+                [s] => {
+                    let junction = plan.attachments[*s].junction;
+                    let c = SlidingCondensation::new(&reduced[b], junction, params.strip_modes)
+                        .map_err(|source| MachineError::Sliding { body: name.clone(), source })?;
+                    plan.sliding = Some((*s, c));
+                }
+                _ => {
+                    return Err(MachineError::Unsupported(format!(
+                        "body `{name}` has {} sliding attachments; one is supported",
+                        sliding.len()
+                    )))
+                }
+            }
+            body_plans.push(plan);
+        }
+        Ok(MachineModel {
+            model,
+            mechanism,
+            meshes,
+            reduced,
+            info,
+            params,
+            plans: body_plans,
+            sites,
+            tool,
+            trimule,
+            full: OnceLock::new(),
+        })
+    }
+
+    /// The tool site (body, attachment).
+    pub fn tool_site(&self) -> Site {
+        self.tool
+    }
+
+    /// Body poses for the tool tip at `point` (global, m) with tool direction `direction`
+    /// (unit, global): the TriMule's closed form when the model asks for it, else the general
+    /// solver started from `initial` (or home).
+    pub fn solve_pose(
+        &self,
+        point: Vec3,
+        direction: Vec3,
+        initial: Option<&[Pose]>,
+    ) -> Result<Vec<Pose>, MachineError> {
+        match &self.trimule {
+            Some(t) => {
+                // C = π at home (d = +z); the closed form keeps C continuous from it.
+                let c_ref = std::f64::consts::PI;
+                let ik = t.inverse(point, direction, WristBranch::NonNegativeA { c_ref })?;
+                Ok(ik.poses.to_vec())
+            }
+            None => {
+                let target = Target { point, direction: Some(direction) };
+                let sol = self.mechanism.solve(&target, initial, &SolverOptions::default())?;
+                Ok(sol.poses)
+            }
+        }
+    }
+
+    /// The joints at `poses`: springs in their current frames, rigid connections.
+    pub fn connections(&self, poses: &[Pose]) -> Result<Vec<Connection>, MachineError> {
+        let home = |b: Option<usize>| b.map(|b| self.model.bodies[b].home.r);
+        let now = |b: Option<usize>| b.map(|b| poses[b].r);
+        let mut out = Vec::with_capacity(self.model.joints.len());
+        for (j, (a, b)) in self.model.joints.iter().zip(&self.sites) {
+            let frames: Vec<Mat3> = j
+                .joint
+                .elements()
+                .iter()
+                .zip(&j.follows)
+                .map(|(e, side)| {
+                    let body = match side {
+                        Side::A => j.a,
+                        Side::B => j.b,
+                    };
+                    match (now(body), home(body)) {
+                        (Some(r), Some(r0)) => mat_mul(&mat_mul(&r, &transpose(&r0)), e.frame()),
+                        _ => *e.frame(),
+                    }
+                })
+                .collect();
+            let err = |source| MachineError::Joint { joint: j.name.clone(), source };
+            let joint = j.joint.with_frames(&frames).map_err(err)?;
+            out.push(match joint.stiffness(self.params.joint_model).map_err(err)? {
+                JointStiffness::Spring(k) => Connection::Spring { name: j.name.clone(), a: *a, b: *b, k },
+                JointStiffness::Rigid => Connection::Rigid { name: j.name.clone(), a: *a, b: *b },
+            });
+        }
+        Ok(out)
+    }
+
+    /// Joint coordinates (R: rad, P: m) of the model's joints at `poses`.
+    pub fn joint_values(&self, poses: &[Pose]) -> Result<Vec<Option<f64>>, MachineError> {
+        Ok(self.mechanism.joint_values(poses)?.iter().map(|v| v.scalar()).collect())
+    }
+
+    /// Point of an attachment at `poses` (body frame of its body).
+    fn place(&self, body: usize, plan: &Plan, poses: &[Pose]) -> Vec3 {
+        match plan.place {
+            Place::Fixed(x) => x,
+            Place::Under { other, point } => {
+                let g = match other {
+                    Some(o) => poses[o].apply_point(point),
+                    None => point,
+                };
+                poses[body].inverse_point(g)
+            }
+        }
+    }
+
+    /// The reduced machine at `poses` (module docs). `shapes`: build the expansions of the
+    /// sliding bodies' blocks (needed only to expand mode shapes to the meshes).
+    pub fn evaluate(&self, poses: &[Pose], shapes: bool) -> Result<PoseResult, MachineError> {
+        let t0 = Instant::now();
+        let mut owned: Vec<Option<BodyBlock>> = Vec::with_capacity(self.plans.len());
+        for (b, plan) in self.plans.iter().enumerate() {
+            owned.push(match &plan.sliding {
+                None => None,
+                Some((s, cond)) => Some(self.sliding_block(b, *s, cond, poses, shapes)?),
+            });
+        }
+        let connections = self.connections(poses)?;
+        let blocks: Vec<&BodyBlock> = self
+            .plans
+            .iter()
+            .zip(&owned)
+            .map(|(p, o)| o.as_ref().or(p.fixed.as_ref()).expect("a block per body"))
+            .collect();
+        let t_blocks = t0.elapsed().as_secs_f64();
+        self.solve(poses, &blocks, &connections, t_blocks)
+    }
+
+    fn solve(
+        &self,
+        poses: &[Pose],
+        blocks: &[&BodyBlock],
+        connections: &[Connection],
+        t_blocks: f64,
+    ) -> Result<PoseResult, MachineError> {
+        let t0 = Instant::now();
+        let machine = assemble(blocks, poses, connections)?;
+        let t_assemble = t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let factor = machine.factor()?;
+        let compliance = tool_compliance_with(&machine, &factor, self.tool)?;
+        let t_static = t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let mp = ModeParams { count: self.params.modes.min(machine.n_dof), ..self.params.mode_params.clone() };
+        let modes = modes_with(&machine, Some(&factor), &mp)?;
+        let t_modes = t0.elapsed().as_secs_f64();
+        Ok(PoseResult {
+            poses: poses.to_vec(),
+            joint_values: self.joint_values(poses)?,
+            compliance,
+            modes,
+            n_dof: machine.n_dof,
+            seconds: [t_blocks, t_assemble, t_static, t_modes],
+            machine,
+            blocks: blocks.iter().map(|b| (*b).clone()).collect(),
+        })
+    }
+
+    /// The block of body `b` whose attachment `s` slides, at `poses`.
+    fn sliding_block(
+        &self,
+        b: usize,
+        s: usize,
+        cond: &SlidingCondensation,
+        poses: &[Pose],
+        shapes: bool,
+    ) -> Result<BodyBlock, MachineError> {
+        let rc = &self.reduced[b];
+        let plan = &self.plans[b];
+        let name = &self.model.bodies[b].name;
+        let point = self.place(b, &plan.attachments[s], poses);
+        let g = &rc.junctions[plan.attachments[s].junction];
+        let JunctionKind::Sliding { axis, .. } = g.kind else {
+            return Err(MachineError::Unsupported(format!(
+                "body `{name}`: junction `{}` of a P joint's sliding side is not sliding",
+                g.name
+            )));
+        };
+        let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+        let pos = (axis[0] * point[0] + axis[1] * point[1] + axis[2] * point[2]) / n;
+        let patch = cond
+            .at(rc, pos, Some(point))
+            .map_err(|source| MachineError::Sliding { body: name.clone(), source })?;
+        // z = [U; y; η]: U the patch node; the other attachments' DOFs are in y.
+        let others = cond.others();
+        let mut attachments = Vec::with_capacity(plan.attachments.len());
+        let mut points = Vec::with_capacity(plan.attachments.len());
+        for (i, p) in plan.attachments.iter().enumerate() {
+            if i == s {
+                attachments.push([0, 1, 2, 3, 4, 5]);
+                points.push(point);
+                continue;
+            }
+            let gj = &rc.junctions[p.junction];
+            let x = self.place(b, p, poses);
+            let reference = gj.reference.unwrap_or(gj.centroid);
+            let d = ((x[0] - reference[0]).powi(2)
+                + (x[1] - reference[1]).powi(2)
+                + (x[2] - reference[2]).powi(2))
+            .sqrt();
+            if !matches!(gj.kind, JunctionKind::Condensed { .. }) || d > 1e-9 {
+                return Err(MachineError::Unsupported(format!(
+                    "body `{name}` slides on `{}`: its other attachments must be condensed \
+                     junctions with their virtual node at the attachment point (`{}` is {:?}, \
+                     {d:.3e} m away)",
+                    g.name, gj.name, gj.kind
+                )));
+            }
+            let mut dofs = [0usize; 6];
+            for (k, dof) in dofs.iter_mut().enumerate() {
+                let q = gj.boundary_offset + k;
+                *dof = 6 + others.iter().position(|&o| o == q).expect("a non-strip coordinate");
+            }
+            attachments.push(dofs);
+            points.push(x);
+        }
+        // Rigid motions in z: U at `point`, y from the component's, η zero.
+        let dim = patch.k.nrows();
+        let r_y = rc.rigid_body_vectors([0.0; 3]);
+        let mut rigid = Mat::<f64>::zeros(dim, 6);
+        for d in 0..3 {
+            rigid[(d, d)] = 1.0;
+            rigid[(3 + d, 3 + d)] = 1.0;
+        }
+        // ε = t + θ × x
+        let x = point;
+        rigid[(0, 4)] = x[2];
+        rigid[(0, 5)] = -x[1];
+        rigid[(1, 3)] = -x[2];
+        rigid[(1, 5)] = x[0];
+        rigid[(2, 3)] = x[1];
+        rigid[(2, 4)] = -x[0];
+        for (r, &o) in others.iter().enumerate() {
+            for c in 0..6 {
+                rigid[(6 + r, c)] = r_y[(o, c)];
+            }
+        }
+        let expand =
+            if shapes { Expansion::Dense(cond.expansion(&patch)) } else { Expansion::Dense(Mat::zeros(0, 0)) };
+        let mut block = BodyBlock {
+            name: name.clone(),
+            k: BlockMatrix::Dense(patch.k),
+            m: BlockMatrix::Dense(patch.m),
+            attachments,
+            points,
+            rigid,
+            expand,
+        };
+        add_masses(&mut block, &plan.masses, &self.model.bodies[b].masses)?;
+        Ok(block)
+    }
+
+    /// The full FE reference at `poses`: the same machine with unreduced parts (module docs).
+    /// The parts' stiffness and mass are assembled at the first call and kept.
+    pub fn evaluate_full(&self, poses: &[Pose]) -> Result<PoseResult, MachineError> {
+        let t0 = Instant::now();
+        let full = self
+            .full
+            .get_or_init(|| {
+                self.model
+                    .bodies
+                    .iter()
+                    .zip(&self.meshes)
+                    .map(|(b, mesh)| {
+                        let material = &self.model.materials[b.material].material;
+                        FullBody::new(mesh, material, &b.name, &AssemblyParams::default())
+                            .map_err(|e| e.to_string())
+                    })
+                    .collect()
+            })
+            .as_ref()
+            .map_err(|e| MachineError::Unsupported(format!("full model: {e}")))?;
+        let mut blocks = Vec::with_capacity(full.len());
+        for (b, plan) in self.plans.iter().enumerate() {
+            let body = &self.model.bodies[b];
+            let attachments: Vec<FullAttachment> = plan
+                .attachments
+                .iter()
+                .map(|p| {
+                    let spec = &body.junctions[p.junction];
+                    let sliding = match spec.kind {
+                        JunctionKind::Sliding { axis, patch_length, .. } => {
+                            Some(Sliding { axis, patch_length })
+                        }
+                        _ => None,
+                    };
+                    FullAttachment { group: spec.name.clone(), point: self.place(b, p, poses), sliding }
+                })
+                .collect();
+            let mut block = full[b].block(&attachments)?;
+            add_masses(&mut block, &plan.masses, &body.masses)?;
+            blocks.push(block);
+        }
+        let connections = self.connections(poses)?;
+        let refs: Vec<&BodyBlock> = blocks.iter().collect();
+        let t_blocks = t0.elapsed().as_secs_f64();
+        self.solve(poses, &refs, &connections, t_blocks)
+    }
+
+    /// Nodal displacements (global frame, m) of every body for mode `k` of `result`, and the
+    /// posed node coordinates, body by body: `(coordinates, displacements)`.
+    pub fn mode_shape(
+        &self,
+        result: &PoseResult,
+        k: usize,
+        full: bool,
+    ) -> Result<Vec<(Vec<[f64; 3]>, Vec<[f64; 3]>)>, MachineError> {
+        let n = result.machine.n_dof;
+        if k >= result.modes.vectors.ncols() {
+            return Err(MachineError::Unsupported(format!("mode {k} was not computed")));
+        }
+        let phi: Vec<f64> = (0..n).map(|i| result.modes.vectors[(i, k)]).collect();
+        let mut out = Vec::with_capacity(self.meshes.len());
+        for (b, mesh) in self.meshes.iter().enumerate() {
+            let x = result.machine.body_coordinates(b, &phi)?;
+            let model = result.blocks[b].to_model(&x)?;
+            let disp: Vec<[f64; 3]> = if full {
+                (0..mesh.n_nodes()).map(|a| [model[3 * a], model[3 * a + 1], model[3 * a + 2]]).collect()
+            } else {
+                self.reduced[b]
+                    .recover(&model)
+                    .map_err(|source| MachineError::Sliding { body: self.model.bodies[b].name.clone(), source })?
+            };
+            let pose = &result.poses[b];
+            let coords = mesh.nodes.iter().map(|&x| pose.apply_point(x)).collect();
+            let disp = disp.iter().map(|&u| pose.apply_vector(u)).collect();
+            out.push((coords, disp));
+        }
+        Ok(out)
+    }
+}
+
+fn add_masses(
+    block: &mut BodyBlock,
+    masses: &[(usize, usize)],
+    defs: &[crate::model::PointMass],
+) -> Result<(), MachineError> {
+    for &(at, mi) in masses {
+        let m = &defs[mi];
+        add_point_mass(block, at, m.mass, m.center, m.inertia)?;
+    }
+    Ok(())
+}
+
+/// A file name from a body name.
+fn sanitize(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}
