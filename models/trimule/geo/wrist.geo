@@ -13,7 +13,7 @@
 // disc needs A up to about 42 deg). The C drive and its motor are not modelled (concentrated
 // masses in the model file).
 // Physical groups (condensed junctions):
-//   "R_platform" : outer surface R 180 (with the two bore openings) (wrist_C; centroid 0);
+//   "R_platform" : the two flat annular faces z = ±35 (the C bearing seats) (wrist_C; centroid 0);
 //   "R_spindle"  : both A-axis bores (wrist_A; centroid 0);
 //   "wrist"      : the volume.
 Include "common.geo";
@@ -26,9 +26,11 @@ Cylinder(2) = {0, 0, -36, 0, 0, 72, 150};
 Cylinder(3) = {-181, 0, 0, 362, 0, 0, 20};
 BooleanDifference(10) = {Volume{1}; Delete;}{Volume{2, 3}; Delete;};
 
-ca = 2; cr = 180; cx = 0; cy = 0; cz = 0; t0 = -35; t1 = 35;
-Call CylSel;
-Physical Surface("R_platform") = {sel()};
+// R_platform: the C bearing seats, the ring's two flat annular faces z = +-35 (not the outer
+// cylinder, which the A-axis bores cut: the two junctions would share nodes there).
+top() = Surface In BoundingBox{-181, -181, 34.9, 181, 181, 35.1};
+bot() = Surface In BoundingBox{-181, -181, -35.1, 181, 181, -34.9};
+Physical Surface("R_platform") = {top(), bot()};
 ca = 0; cr = 20; cy = 0; cz = 0; t0 = -19; t1 = 16;
 cx = 164;
 Call CylSel;
