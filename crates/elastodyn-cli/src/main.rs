@@ -3,6 +3,7 @@
 
 mod bench;
 mod commands;
+mod maps;
 mod reduce_cmd;
 
 use std::process::ExitCode;
