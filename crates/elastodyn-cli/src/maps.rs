@@ -17,10 +17,15 @@
 //!   red = clamp(1.5 − |4t − 3|), green = clamp(1.5 − |4t − 2|), blue = clamp(1.5 − |4t − 1|).
 //! * Pixels inside the disc are filled by bilinear interpolation of the lattice values (only
 //!   finite values at lattice points inside the disc take part, weights renormalised); pixels
-//!   outside the disc stay white; pixels inside the disc with no usable neighbour are light grey.
-//! * Text is drawn with plotters' pure-Rust `ab_glyph` renderer from DejaVu Sans, embedded with
+//!   outside the disc stay white; pixels whose nearest lattice point is a failed pose (NaN), or
+//!   with no usable neighbour, are light grey.
+//! * Text is rasterised by the pure-Rust `ab_glyph` crate from DejaVu Sans, embedded with
 //!   `include_bytes!` from `assets/DejaVuSans.ttf` (Bitstream Vera licence, see
-//!   `assets/DejaVuSans-LICENSE.txt`): no system fonts, no system libraries.
+//!   `assets/DejaVuSans-LICENSE.txt`): no system fonts, no system libraries. Axis tick labels and
+//!   axis names go through plotters' `ab_glyph` text path (font registered as "sans-serif");
+//!   the other texts are laid out here ([`draw_label`]) because plotters 0.3.7 places each glyph
+//!   at the pen position without its left side bearing, which leaves visible gaps after narrow
+//!   glyphs such as "." and "1" at small sizes.
 //! * Files are written atomically: a temporary file in the destination directory, then a rename.
 
 // The `trimule` command uses this module; until it lands some items are unused.
@@ -34,7 +39,6 @@ use std::sync::OnceLock;
 
 use anyhow::{anyhow, bail, Context, Result};
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle};
 
 /// DejaVu Sans (Bitstream Vera licence), registered with plotters as "sans-serif".
@@ -133,7 +137,8 @@ impl Grid {
     }
 
     /// Value at `(x, y)` mm by bilinear interpolation of the finite lattice values (`raster` as
-    /// from [`Grid::raster`]); `None` when no neighbouring lattice value is finite.
+    /// from [`Grid::raster`]); `None` when the nearest lattice node is a failed pose (inside the
+    /// disc, non-finite value) or no neighbouring lattice value is finite.
     fn interpolate(&self, raster: &[f64], x: f64, y: f64) -> Option<f64> {
         let nx = self.x_mm.len();
         let ny = self.y_mm.len();
@@ -143,6 +148,18 @@ impl Grid {
         let i0 = fx.floor();
         let j0 = fy.floor();
         let (tx, ty) = (fx - i0, fy - j0);
+        // A failed pose (non-finite value at a node inside the disc) shows as a hole around
+        // that node instead of being interpolated over.
+        let (ni, nj) = (fx.round(), fy.round());
+        if ni >= 0.0 && nj >= 0.0 && (ni as usize) < nx && (nj as usize) < ny {
+            let (ni, nj) = (ni as usize, nj as usize);
+            let (cx, cy, r) = self.disc;
+            if inside(self.x_mm[ni] - cx, self.y_mm[nj] - cy, r)
+                && !raster[nj * nx + ni].is_finite()
+            {
+                return None;
+            }
+        }
         let mut sum = 0.0;
         let mut wsum = 0.0;
         for (di, wx) in [(0i64, 1.0 - tx), (1, tx)] {
@@ -242,6 +259,77 @@ fn ensure_font() -> Result<()> {
         .map_err(|e| anyhow!(e))
 }
 
+/// Where the anchor point of a label is: horizontal (left, centre, right) and vertical (top of
+/// the ascent, middle, bottom of the descent).
+#[derive(Debug, Clone, Copy)]
+enum Anchor {
+    Start,
+    Middle,
+    End,
+}
+
+/// Draws `text` in DejaVu Sans of `size_px` pixels (ascent + descent) onto `area` (backend
+/// pixel coordinates relative to `area`), the anchor `(h, v)` at `pos`, anti-aliased by
+/// alpha-blending the glyph coverage in `color`. Kerning and side bearings are honoured.
+fn draw_label<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    text: &str,
+    size_px: f32,
+    pos: (i32, i32),
+    (h, v): (Anchor, Anchor),
+    color: RGBColor,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    use ab_glyph::{point, Font, FontRef, ScaleFont};
+    // The font parses (checked by `ensure_font` before any drawing); nothing to draw otherwise.
+    let Ok(font) = FontRef::try_from_slice(FONT_BYTES) else {
+        return Ok(());
+    };
+    let scale = ab_glyph::PxScale::from(size_px);
+    let sf = font.as_scaled(scale);
+    let (ascent, descent) = (sf.ascent(), sf.descent());
+    // Pen positions first (to know the width), then rasterise.
+    let mut glyphs = Vec::with_capacity(text.len());
+    let mut pen = 0.0f32;
+    let mut prev = None;
+    for c in text.chars() {
+        let id = sf.glyph_id(c);
+        if let Some(p) = prev {
+            pen += sf.kern(p, id);
+        }
+        glyphs.push(id.with_scale_and_position(scale, point(pen, ascent)));
+        pen += sf.h_advance(id);
+        prev = Some(id);
+    }
+    let dx = match h {
+        Anchor::Start => 0.0,
+        Anchor::Middle => -pen / 2.0,
+        Anchor::End => -pen,
+    };
+    let dy = match v {
+        Anchor::Start => 0.0,
+        Anchor::Middle => -(ascent - descent) / 2.0,
+        Anchor::End => -(ascent - descent),
+    };
+    let x0 = pos.0 + dx.round() as i32;
+    let y0 = pos.1 + dy.round() as i32;
+    for g in glyphs {
+        if let Some(outline) = font.outline_glyph(g) {
+            let b = outline.px_bounds();
+            let mut result = Ok(());
+            outline.draw(|x, y, cov| {
+                if result.is_ok() && cov > 0.0 {
+                    let px = x0 + b.min.x as i32 + x as i32;
+                    let py = y0 + b.min.y as i32 + y as i32;
+                    let c = RGBAColor(color.0, color.1, color.2, f64::from(cov.min(1.0)));
+                    result = area.draw_pixel((px, py), &c);
+                }
+            });
+            result?;
+        }
+    }
+    Ok(())
+}
+
 /// A path in the same directory as `path`, unique to this process, keeping its extension
 /// (plotters picks the image format from it).
 fn temp_path(path: &Path) -> Result<PathBuf> {
@@ -322,7 +410,7 @@ fn fmt_pct(d: f64) -> String {
 /// Writes a PNG heat map ([`MAP_SIZE_PX`]) of one quantity over the disc.
 ///
 /// * `grid`, `values`: the layout from [`Grid::in_disc`] and one value per grid point (same
-///   order as the point list); NaN marks a pose that could not be evaluated (drawn grey).
+///   order as the point list); NaN marks a pose that could not be evaluated (a grey cell).
 /// * `title`: drawn on top, e.g. `"TriMule: stiffness k_x at z = 1125 mm"`.
 /// * `unit_label`: drawn above the colour bar, e.g. `"k_x [N/µm]"` or `"f1 [Hz]"`.
 /// * `disc`: (centre x, centre y, radius) in mm, outlined in black (usually `grid.disc`).
@@ -383,13 +471,8 @@ fn render_map(
     let root = BitMapBackend::new(path, MAP_SIZE_PX).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(&e))?;
     let (title_area, body) = root.split_vertically(60);
-    title_area
-        .draw_text(
-            title,
-            &TextStyle::from((FONT_FAMILY, 28).into_font())
-                .pos(Pos::new(HPos::Center, VPos::Center)),
-            (MAP_SIZE_PX.0 as i32 / 2, 30),
-        )
+    let centred = (Anchor::Middle, Anchor::Middle);
+    draw_label(&title_area, title, 28.0, (MAP_SIZE_PX.0 as i32 / 2, 30), centred, BLACK)
         .map_err(|e| draw_err(&e))?;
     let (map_area, rest) = body.split_horizontally(700);
     let (bar_area, subset_area) = rest.split_horizontally(170);
@@ -477,7 +560,6 @@ fn render_map(
     ))
     .map_err(|e| draw_err(&e))?;
     let (ticks, decimals) = nice_ticks(vmin, vmax);
-    let tick_style = TextStyle::from(label_font.clone()).pos(Pos::new(HPos::Left, VPos::Center));
     for t in ticks {
         let py = bottom - ((t - vmin) / (vmax - vmin) * span).round() as i32;
         root.draw(&PathElement::new(
@@ -485,13 +567,23 @@ fn render_map(
             BLACK.stroke_width(1),
         ))
         .map_err(|e| draw_err(&e))?;
-        root.draw_text(&format!("{t:.decimals$}"), &tick_style, (bar_left + bar_w + 10, py))
-            .map_err(|e| draw_err(&e))?;
+        draw_label(
+            &root,
+            &format!("{t:.decimals$}"),
+            18.0,
+            (bar_left + bar_w + 10, py),
+            (Anchor::Start, Anchor::Middle),
+            BLACK,
+        )
+        .map_err(|e| draw_err(&e))?;
     }
-    root.draw_text(
+    draw_label(
+        &root,
         unit_label,
-        &TextStyle::from(desc_font.clone()).pos(Pos::new(HPos::Left, VPos::Bottom)),
-        (bar_left - 5, top - 12),
+        20.0,
+        (bar_left - 5, top - 10),
+        (Anchor::Start, Anchor::End),
+        BLACK,
     )
     .map_err(|e| draw_err(&e))?;
 
@@ -510,12 +602,11 @@ fn draw_subset_panel<DB: DrawingBackend>(
     subset: &[(f64, f64, f64)],
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let (cx, cy, r) = disc;
-    let (xs, _) = area.get_pixel_range();
+    let (xs, ys) = area.get_pixel_range();
     let width = xs.end - xs.start;
-    let head =
-        TextStyle::from((FONT_FAMILY, 20).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
-    area.draw_text("reduced vs full", &head, (width / 2, 20))?;
-    area.draw_text("rel. difference [%]", &head, (width / 2, 46))?;
+    let top_centre = (Anchor::Middle, Anchor::Start);
+    draw_label(area, "reduced vs full", 20.0, (width / 2, 20), top_centre, BLACK)?;
+    draw_label(area, "rel. difference [%]", 20.0, (width / 2, 46), top_centre, BLACK)?;
     // A square chart below the heading, a little larger than the disc.
     let side = width - 30;
     let chart_area = area.clone().shrink((10, 80), (side, side));
@@ -530,34 +621,24 @@ fn draw_subset_panel<DB: DrawingBackend>(
         .collect();
     chart.draw_series(std::iter::once(PathElement::new(outline, BLACK.stroke_width(2))))?;
     if subset.is_empty() {
-        area.draw_text(
-            "(no comparison)",
-            &TextStyle::from((FONT_FAMILY, 18).into_font())
-                .pos(Pos::new(HPos::Center, VPos::Center)),
-            (width / 2, 80 + side / 2),
-        )?;
+        let centred = (Anchor::Middle, Anchor::Middle);
+        draw_label(area, "(no comparison)", 18.0, (width / 2, 80 + side / 2), centred, BLACK)?;
         return Ok(());
     }
-    let label =
-        TextStyle::from((FONT_FAMILY, 15).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
-    chart.draw_series(subset.iter().map(|&(x, y, d)| {
-        EmptyElement::at((x, y))
-            + Circle::new((0, 0), 5, BLACK.filled())
-            + Text::new(fmt_pct(d), (0, 8), label.clone())
-    }))?;
+    chart.draw_series(subset.iter().map(|&(x, y, _)| Circle::new((x, y), 5, BLACK.filled())))?;
+    for &(x, y, d) in subset {
+        let (px, py) = chart.backend_coord(&(x, y));
+        let rel = (px - xs.start, py - ys.start + 8);
+        draw_label(area, &fmt_pct(d), 16.0, rel, top_centre, BLACK)?;
+    }
     let max_abs =
         subset.iter().map(|s| s.2.abs()).filter(|d| d.is_finite()).fold(f64::NAN, f64::max);
-    let summary =
-        TextStyle::from((FONT_FAMILY, 18).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
-    area.draw_text(
-        &format!(
-            "{} poses, max |diff| = {}",
-            subset.len(),
-            fmt_pct(max_abs).trim_start_matches('+')
-        ),
-        &summary,
-        (width / 2, 80 + side + 15),
-    )?;
+    let summary = format!(
+        "{} poses, max |diff| = {}",
+        subset.len(),
+        fmt_pct(max_abs).trim_start_matches('+')
+    );
+    draw_label(area, &summary, 18.0, (width / 2, 80 + side + 15), top_centre, BLACK)?;
     Ok(())
 }
 
@@ -767,6 +848,17 @@ mod tests {
         // neighbours are inside (here: near the centre).
         let v = grid.interpolate(&raster, 10.3, 20.1).unwrap();
         assert!((v - (10.3 + 100.0 * 20.1)).abs() < 1e-9);
+        // A failed pose (NaN) at the centre node: no value near it, values further away.
+        let mut holed = vals.clone();
+        let k = pts.iter().position(|p| p == &[10.0, 20.0]).unwrap();
+        holed[k] = f64::NAN;
+        let raster = grid.raster(&holed).unwrap();
+        assert!(grid.interpolate(&raster, 10.1, 20.1).is_none());
+        let far = 10.0 + 0.9 * grid.spacing_mm;
+        let v = grid.interpolate(&raster, far, 20.0).unwrap();
+        // On the node row (ty = 0) only the right-hand node has weight left once the NaN node
+        // is dropped, so the renormalised value is that node's value.
+        assert!((v - (10.0 + grid.spacing_mm + 100.0 * 20.0)).abs() < 1e-9);
     }
 
     #[test]
@@ -914,6 +1006,17 @@ mod tests {
             &subset_poses(),
         )
         .unwrap();
-        eprintln!("wrote {}", p.display());
+        // A frequency-like field with a few failed poses (NaN) and no comparison subset.
+        let mut f1: Vec<f64> = pts
+            .iter()
+            .map(|&[x, y]| 60.0 + 8.0 * ((x / 300.0).sin() * (y / 400.0).cos()))
+            .collect();
+        for v in f1.iter_mut().step_by(97) {
+            *v = f64::NAN;
+        }
+        let q = std::env::temp_dir().join("elastodyn-maps-example-f1.png");
+        write_map_png(&q, &grid, &f1, "Synthetic f1 with failed poses", "f1 [Hz]", DISC, &[])
+            .unwrap();
+        eprintln!("wrote {} and {}", p.display(), q.display());
     }
 }
