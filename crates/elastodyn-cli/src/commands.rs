@@ -33,6 +33,9 @@ enum Command {
     /// A machine model at one tool pose: joint coordinates, tool-point stiffness, frequencies
     /// (reduced, and with --full the full FE reference).
     Pose(crate::pose_cmd::PoseArgs),
+    /// The TriMule end to end: Table 5 (reduced, full FE, the paper's), workspace maps over the
+    /// disc z = 1125 mm, reduced-vs-full on a subset; CSV, PNG, JSON and VTU outputs.
+    Trimule(crate::trimule_cmd::TrimuleArgs),
     /// Benchmarks (figures for BENCHMARKS.md).
     #[command(subcommand)]
     Bench(crate::bench::Bench),
@@ -109,6 +112,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Static(args) => statics(args),
         Command::Reduce(args) => crate::reduce_cmd::run(args),
         Command::Pose(args) => crate::pose_cmd::run(args),
+        Command::Trimule(args) => crate::trimule_cmd::run(args),
         Command::Bench(bench) => crate::bench::run(bench),
     }
 }

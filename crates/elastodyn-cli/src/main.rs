@@ -3,7 +3,9 @@
 
 mod bench;
 mod commands;
+mod maps;
 mod pose_cmd;
+mod trimule_cmd;
 mod reduce_cmd;
 
 use std::process::ExitCode;

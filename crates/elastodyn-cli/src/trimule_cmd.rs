@@ -1,0 +1,325 @@
+//! `elastodyn trimule`: the paper's example end to end (method.md §6–§7, issue 5) — the TriMule
+//! model of `models/trimule/`, its Table 5 at the centre of the workspace (reduced and full
+//! FE reference beside the published values), the workspace maps of Fig. 9–10 over the disc
+//! z = 1125 mm, r = 600 mm about (0, −200) mm from the reduced model, and the full reference on
+//! a subset of poses to measure the reduction error across the workspace.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use elastodyn::analysis::machine::{MachineModel, MachineParams, PoseResult};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::maps::{write_csv, write_map_png, Grid};
+use crate::pose_cmd::write_shapes;
+
+/// The paper's Table 5 (Wu et al. 2018), at (0, −200, 1125) mm: k_x, k_y, k_z (N/µm) and
+/// f1–f4 (Hz) of its reduced model and of its full FE model (SAMCEF).
+pub const PAPER_REDUCED: [f64; 7] = [7.09, 5.47, 75.98, 35.28, 37.71, 49.43, 50.53];
+/// See [`PAPER_REDUCED`].
+pub const PAPER_FULL: [f64; 7] = [6.70, 5.27, 73.39, 33.68, 35.50, 47.49, 48.11];
+/// Names of the seven mapped quantities.
+pub const QUANTITIES: [&str; 7] = ["kx", "ky", "kz", "f1", "f2", "f3", "f4"];
+const UNITS: [&str; 7] = ["N/um", "N/um", "N/um", "Hz", "Hz", "Hz", "Hz"];
+
+/// The workspace of the paper's maps: plane z, disc centre and radius (m).
+pub const PLANE_Z: f64 = 1.125;
+/// Centre of the disc (m).
+pub const DISC_CENTRE: [f64; 2] = [0.0, -0.2];
+/// Radius of the disc (m).
+pub const DISC_RADIUS: f64 = 0.6;
+
+#[derive(Args, Debug)]
+pub struct TrimuleArgs {
+    /// Model file (default: the repository's models/trimule/trimule.toml).
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "trimule-out", value_name = "DIR")]
+    pub out: PathBuf,
+    /// About this many grid poses inside the disc.
+    #[arg(long, default_value_t = 1000)]
+    pub grid: usize,
+    /// Lowest modes computed per pose (f1–f4 are mapped).
+    #[arg(long, default_value_t = 6)]
+    pub modes: usize,
+    /// Skip the full FE reference (Table 5's full column and the subset).
+    #[arg(long)]
+    pub no_full: bool,
+    /// Number of subset poses for the full reference (the centre and the rest on two rings).
+    #[arg(long, default_value_t = 9)]
+    pub full_poses: usize,
+    /// Print the summary JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Directory for the reduced-model cache (default: .elastodyn-cache beside the model).
+    #[arg(long, value_name = "DIR")]
+    pub cache: Option<PathBuf>,
+}
+
+fn default_model() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/trimule/trimule.toml")
+}
+
+/// The seven quantities of a result.
+fn quantities(r: &PoseResult) -> [f64; 7] {
+    let k = r.compliance.k_n_per_um;
+    let f = &r.modes.frequencies_hz;
+    let g = |i: usize| f.get(i).copied().unwrap_or(f64::NAN);
+    [k[0], k[1], k[2], g(0), g(1), g(2), g(3)]
+}
+
+/// The subset of poses for the full reference: the centre, then `n − 1` points on two rings
+/// (radii 0.45 R and 0.9 R; the outer ring's angles offset by half a step), in the plane.
+pub fn subset(n: usize) -> Vec<[f64; 2]> {
+    let mut v = vec![DISC_CENTRE];
+    let rest = n.saturating_sub(1);
+    let inner = rest / 2;
+    let outer = rest - inner;
+    for (count, radius, offset) in [(inner, 0.45, 0.0), (outer, 0.9, 0.5)] {
+        for k in 0..count {
+            let a = std::f64::consts::TAU * (k as f64 + offset) / count as f64
+                + std::f64::consts::FRAC_PI_4;
+            v.push([
+                DISC_CENTRE[0] + radius * DISC_RADIUS * a.cos(),
+                DISC_CENTRE[1] + radius * DISC_RADIUS * a.sin(),
+            ]);
+        }
+    }
+    v
+}
+
+pub fn run(args: TrimuleArgs) -> Result<ExitCode> {
+    let t_start = Instant::now();
+    let model_path = args.model.clone().unwrap_or_else(default_model);
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let params = MachineParams { modes: args.modes.max(4), cache_dir: args.cache.clone(), ..Default::default() };
+    let t0 = Instant::now();
+    let machine = MachineModel::from_file(&model_path, params)
+        .with_context(|| format!("loading {}", model_path.display()))?;
+    let t_load = t0.elapsed().as_secs_f64();
+    let cached = machine.info.iter().filter(|b| b.cached).count();
+    let full_dofs: usize = machine.info.iter().map(|b| b.full_dofs).sum();
+    eprintln!(
+        "{}: {} bodies, {} full DOFs; reduced models {} cached, {} built ({t_load:.1} s)",
+        model_path.display(),
+        machine.model.bodies.len(),
+        full_dofs,
+        cached,
+        machine.info.len() - cached
+    );
+    let dir = [0.0, 0.0, 1.0];
+    // ---- Table 5 at the centre --------------------------------------------------------------
+    let centre = [DISC_CENTRE[0], DISC_CENTRE[1], PLANE_Z];
+    let poses = machine.solve_pose(centre, dir, None)?;
+    let red_c = machine.evaluate(&poses, true)?;
+    let t_red_c = red_c.seconds.iter().sum::<f64>();
+    write_shapes(&machine, &red_c, false, &args.out.join("modes_reduced"))?;
+    let full_c = if args.no_full {
+        None
+    } else {
+        eprintln!("full FE reference at the centre ({full_dofs} DOFs)...");
+        let f = machine.evaluate_full(&poses)?;
+        write_shapes(&machine, &f, true, &args.out.join("modes_full"))?;
+        Some(f)
+    };
+    // ---- the map ----------------------------------------------------------------------------
+    let (grid, points) =
+        Grid::in_disc(DISC_CENTRE[0] * 1e3, DISC_CENTRE[1] * 1e3, DISC_RADIUS * 1e3, args.grid)?;
+    let bar = ProgressBar::new(points.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("map {bar:40} {pos}/{len} poses, {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let failures = AtomicUsize::new(0);
+    let t0 = Instant::now();
+    let rows: Vec<Result<(Vec<f64>, [f64; 7]), String>> = points
+        .par_iter()
+        .map(|p| {
+            let target = [p[0] * 1e-3, p[1] * 1e-3, PLANE_Z];
+            let out = machine
+                .solve_pose(target, dir, None)
+                .and_then(|poses| machine.evaluate(&poses, false))
+                .map(|r| (r.joint_values.iter().map(|v| v.unwrap_or(f64::NAN)).collect(), quantities(&r)))
+                .map_err(|e| format!("pose ({:.1}, {:.1}) mm: {e}", p[0], p[1]));
+            if out.is_err() {
+                failures.fetch_add(1, Ordering::Relaxed);
+            }
+            bar.inc(1);
+            out
+        })
+        .collect();
+    bar.finish_and_clear();
+    let t_map = t0.elapsed().as_secs_f64();
+    let n_fail = failures.load(Ordering::Relaxed);
+    if let Some(Err(e)) = rows.iter().find(|r| r.is_err()) {
+        eprintln!("warning: {n_fail} of {} poses failed; first: {e}", points.len());
+    }
+    // CSV of the map
+    let joint_names: Vec<String> = machine.model.joints.iter().map(|j| j.name.clone()).collect();
+    let mut header: Vec<String> = vec!["x_mm".into(), "y_mm".into(), "z_mm".into()];
+    header.extend(joint_names.iter().map(|n| format!("{n} (rad or m)")));
+    header.extend(QUANTITIES.iter().zip(UNITS).map(|(q, u)| format!("{q}_{}", u.replace('/', "_per_"))));
+    let mut csv_rows = Vec::with_capacity(points.len());
+    let mut values: Vec<Vec<f64>> = vec![Vec::with_capacity(points.len()); 7];
+    for (p, r) in points.iter().zip(&rows) {
+        let (jv, q) = match r {
+            Ok((jv, q)) => (jv.clone(), *q),
+            Err(_) => (vec![f64::NAN; joint_names.len()], [f64::NAN; 7]),
+        };
+        let mut row = vec![p[0], p[1], PLANE_Z * 1e3];
+        row.extend(jv);
+        row.extend(q);
+        csv_rows.push(row);
+        for (k, v) in values.iter_mut().enumerate() {
+            v.push(q[k]);
+        }
+    }
+    let header_refs: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
+    write_csv(&args.out.join("map.csv"), &header_refs, &csv_rows)?;
+    // ---- the full reference on a subset -----------------------------------------------------
+    let mut subset_rows = Vec::new();
+    let mut max_rel = [0.0f64; 7];
+    let mut full_seconds = Vec::new();
+    let mut red_seconds = Vec::new();
+    let mut sub_diffs: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); 7];
+    if !args.no_full {
+        for (i, s) in subset(args.full_poses).iter().enumerate() {
+            eprintln!("full FE reference, subset pose {}/{}...", i + 1, args.full_poses);
+            let target = [s[0], s[1], PLANE_Z];
+            let poses = machine.solve_pose(target, dir, None)?;
+            let r = machine.evaluate(&poses, false)?;
+            let f = if i == 0 {
+                full_c.clone().expect("computed above")
+            } else {
+                machine.evaluate_full(&poses)?
+            };
+            let (qr, qf) = (quantities(&r), quantities(&f));
+            let mut row = vec![s[0] * 1e3, s[1] * 1e3, PLANE_Z * 1e3];
+            for k in 0..7 {
+                let d = (qr[k] - qf[k]) / qf[k];
+                max_rel[k] = max_rel[k].max(d.abs());
+                row.extend([qr[k], qf[k], d]);
+                sub_diffs[k].push((s[0] * 1e3, s[1] * 1e3, 100.0 * d));
+            }
+            full_seconds.push(f.seconds.iter().sum::<f64>());
+            red_seconds.push(r.seconds.iter().sum::<f64>());
+            subset_rows.push(row);
+        }
+        let mut h: Vec<String> = vec!["x_mm".into(), "y_mm".into(), "z_mm".into()];
+        for q in QUANTITIES {
+            h.extend([format!("{q}_reduced"), format!("{q}_full"), format!("{q}_rel_diff")]);
+        }
+        let h_refs: Vec<&str> = h.iter().map(|s| s.as_str()).collect();
+        write_csv(&args.out.join("full_vs_reduced.csv"), &h_refs, &subset_rows)?;
+    }
+    // ---- PNG maps ---------------------------------------------------------------------------
+    let disc = (DISC_CENTRE[0] * 1e3, DISC_CENTRE[1] * 1e3, DISC_RADIUS * 1e3);
+    let titles = ["k_x", "k_y", "k_z", "f1", "f2", "f3", "f4"];
+    for k in 0..7 {
+        let path = args.out.join(format!("map_{}.png", QUANTITIES[k]));
+        let title = format!("TriMule, reduced model: {} at z = 1125 mm", titles[k]);
+        let label = format!("{} [{}]", titles[k], UNITS[k].replace("um", "µm"));
+        write_map_png(&path, &grid, &values[k], &title, &label, disc, &sub_diffs[k])?;
+    }
+    // ---- summary ----------------------------------------------------------------------------
+    let obj = |r: &PoseResult| {
+        let q = quantities(r);
+        serde_json::json!({
+            "k_n_per_um": &q[..3],
+            "frequencies_hz": &q[3..],
+            "seconds": r.seconds.iter().sum::<f64>(),
+            "dofs": r.n_dof,
+        })
+    };
+    let ok = points.len() - n_fail;
+    let per_pose = t_map / ok.max(1) as f64;
+    let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+    let max_rel_obj: serde_json::Map<String, serde_json::Value> = QUANTITIES
+        .iter()
+        .zip(max_rel)
+        .map(|(q, v)| (q.to_string(), serde_json::json!(if args.no_full { f64::NAN } else { v })))
+        .collect();
+    let summary = serde_json::json!({
+        "model": model_path,
+        "full_dofs": full_dofs,
+        "reduced_dofs": red_c.n_dof,
+        "seconds_load": t_load,
+        "table5": {
+            "tool_mm": [0.0, -200.0, 1125.0],
+            "reduced": obj(&red_c),
+            "full": full_c.as_ref().map(obj),
+            "paper_reduced": {"k_n_per_um": &PAPER_REDUCED[..3], "frequencies_hz": &PAPER_REDUCED[3..]},
+            "paper_full": {"k_n_per_um": &PAPER_FULL[..3], "frequencies_hz": &PAPER_FULL[3..]},
+        },
+        "map": {
+            "poses": ok,
+            "failed": n_fail,
+            "seconds": t_map,
+            "seconds_per_pose": per_pose,
+            "threads": rayon::current_num_threads(),
+            "csv": args.out.join("map.csv"),
+        },
+        "max_rel_diff": max_rel_obj,
+        "full_seconds_per_pose": mean(&full_seconds),
+        "reduced_seconds_per_pose_single": mean(&red_seconds),
+        "subset_poses": subset_rows.len(),
+        "seconds_total": t_start.elapsed().as_secs_f64(),
+    });
+    let tmp = args.out.join(".summary.json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&summary)?)?;
+    std::fs::rename(&tmp, args.out.join("summary.json"))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    // ---- digest -----------------------------------------------------------------------------
+    println!("TriMule at (0, -200, 1125) mm, tool along +z (the paper's Table 5):");
+    println!("{:<16} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>10}", "", "kx N/um", "ky N/um", "kz N/um", "f1 Hz", "f2 Hz", "f3 Hz", "f4 Hz", "time");
+    let print_row = |label: &str, q: &[f64; 7], t: Option<f64>| {
+        print!("{label:<16}");
+        for x in q {
+            print!(" {x:>8.3}");
+        }
+        match t {
+            Some(t) => println!(" {t:>9.4}s"),
+            None => println!(),
+        }
+    };
+    let qr = quantities(&red_c);
+    print_row("reduced (ours)", &qr, Some(t_red_c));
+    if let Some(f) = &full_c {
+        let qf = quantities(f);
+        print_row("full FE (ours)", &qf, Some(f.seconds.iter().sum::<f64>()));
+        print!("{:<16}", "difference %");
+        for k in 0..7 {
+            print!(" {:>8.4}", 100.0 * (qr[k] - qf[k]) / qf[k]);
+        }
+        println!();
+    }
+    print_row("paper reduced", &PAPER_REDUCED, Some(45.0));
+    print_row("paper full FE", &PAPER_FULL, Some(125.0));
+    println!(
+        "map: {ok} poses in {t_map:.2} s on {} threads ({:.2} ms per pose){}",
+        rayon::current_num_threads(),
+        1e3 * per_pose,
+        if n_fail > 0 { format!(", {n_fail} failed") } else { String::new() }
+    );
+    if !args.no_full {
+        print!("reduced vs full over {} subset poses, max |rel. diff| %:", subset_rows.len());
+        for k in 0..7 {
+            print!(" {}={:.4}", QUANTITIES[k], 100.0 * max_rel[k]);
+        }
+        println!();
+        let fs = mean(&full_seconds);
+        let rs = mean(&red_seconds);
+        println!("full reference {fs:.1} s per pose, reduced {:.2} ms per pose (one thread): speed-up {:.0}x", 1e3 * rs, fs / rs);
+    }
+    println!("outputs in {}: map.csv, full_vs_reduced.csv, map_*.png, summary.json, modes_reduced/, modes_full/", args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
