@@ -107,13 +107,8 @@ fn reduced_bar(mesh: &Mesh, name: &str, l: f64, p: usize) -> BodyBlock {
     };
     let mut params = ReduceParams { modes: p, ..Default::default() };
     params.eigen.tolerance = 1e-8;
-    let rc = reduce(
-        mesh,
-        &Material::default(),
-        &[spec("xmin", p0), spec("xmax", p1)],
-        &params,
-    )
-    .expect("reduction");
+    let rc = reduce(mesh, &Material::default(), &[spec("xmin", p0), spec("xmax", p1)], &params)
+        .expect("reduction");
     reduced_block(
         &rc,
         name,
@@ -156,7 +151,8 @@ struct Machine3 {
 }
 
 fn machine3(q0: &Mat3, free_b_c: bool) -> Machine3 {
-    let g = Pose::new(*q0, [0.0; 3]).compose(&Pose::new(rot([0.3, 1.0, 0.2], 0.5), [0.1, -0.2, 0.3]));
+    let g =
+        Pose::new(*q0, [0.0; 3]).compose(&Pose::new(rot([0.3, 1.0, 0.2], 0.5), [0.1, -0.2, 0.3]));
     let bends = [rot([0.0, 0.0, 1.0], 0.6), rot([0.0, 1.0, 0.3], -0.9)];
     let mut poses = vec![g];
     for i in 1..3 {
@@ -333,12 +329,19 @@ fn sparse_machine_path() {
     // returns pairs with relative residuals up to 0.85 (faer 0.24.4's divide-and-conquer
     // eigensolver, see `sym_eigen` in machine.rs) and eigenvalues off by 1.6e-3; the same
     // routine on the eliminated dense pencil is off likewise. Its statics are exact.
-    let e_sl =
-        s.modes.eigenvalues.iter().zip(&lag.eigenvalues).fold(0.0f64, |w, (a, b)| w.max(rel(*a, *b)));
+    let e_sl = s
+        .modes
+        .eigenvalues
+        .iter()
+        .zip(&lag.eigenvalues)
+        .fold(0.0f64, |w, (a, b)| w.max(rel(*a, *b)));
     eprintln!(
         "sparse machine: {} DOFs (Lagrange {:?}); k = {:.2?} N/µm; f = {:.2?} Hz; residuals \
          {:?}",
-        s.n_dof, lag.sizes, s.compliance.k_n_per_um, s.modes.frequencies_hz,
+        s.n_dof,
+        lag.sizes,
+        s.compliance.k_n_per_um,
+        s.modes.frequencies_hz,
         s.modes.relative_residuals.iter().map(|r| format!("{r:.1e}")).collect::<Vec<_>>()
     );
     eprintln!(
@@ -522,7 +525,8 @@ fn cantilever(l: f64, n: usize, m: usize, two: bool, reduced: Option<usize>) -> 
 /// Asserted: compliance within (0, 3 %], frequencies within [−3 %, 0). A fixed `δ` against a
 /// longer beam gives `Δc/c ∝ 1/L`: the 2.0 m beam (same section and cell size) measures
 /// +0.70 % and −0.21 %, −0.93 %; asserted: each effect below the short beam's. Mesh
-/// refinement of the section: see `two_part_cantilever_refined` (ignored, measurement).
+/// refinement of the section reduces it too (+1.07 %, +0.79 % at 3 × 3, 4 × 4 cells): see
+/// `two_part_cantilever_refined` (ignored, measurement).
 ///
 /// Sanity against Euler–Bernoulli + Timoshenko shear (references in the module docs): the
 /// one-part tip compliance within 3 % (measured +2.6 %: end effects of the RBE3 clamp and
@@ -594,10 +598,13 @@ fn two_part_cantilever() {
     eprintln!("two_part_cantilever: {:.2} s", t0.elapsed().as_secs_f64());
 }
 
-
 /// Measurement (run with `--ignored --nocapture`): the cut's effect on the 1.0 m cantilever
 /// for cross-section meshes of 2 × 2, 3 × 3 and 4 × 4 cells (10, 15 and 20 cells along x):
-/// does the RBE3 tie's local flexibility fall with the mesh? Asserts only the sign.
+/// does the RBE3 tie's local flexibility fall with the mesh? Asserts only the sign. Measured
+/// `c_yy` +1.38 %, +1.07 %, +0.79 %; second bending −1.72 %, −1.34 %, −1.00 % (0.7, 2.3,
+/// 3.6 s): it falls roughly like `h_cell^0.8`, i.e. most of it is the lumped (not consistent)
+/// RBE3 weights of the Tri6 facets, a discretisation artefact, not the averaged tie itself
+/// (which transmits the linear bending stress exactly in the continuum limit).
 #[test]
 #[ignore]
 fn two_part_cantilever_refined() {
