@@ -5,8 +5,8 @@ mod bench;
 mod commands;
 mod maps;
 mod pose_cmd;
-mod trimule_cmd;
 mod reduce_cmd;
+mod trimule_cmd;
 
 use std::process::ExitCode;
 

@@ -80,7 +80,9 @@ pub fn result_json(r: &PoseResult, seconds_kinematics: f64) -> serde_json::Value
 
 pub fn run(args: PoseArgs) -> Result<ExitCode> {
     let t0 = Instant::now();
-    let params = MachineParams { modes: args.modes, cache_dir: args.cache.clone(), ..Default::default() };
+    let mut params =
+        MachineParams { modes: args.modes, cache_dir: args.cache.clone(), ..Default::default() };
+    params.mode_params.tolerance = 1e-4;
     let machine = MachineModel::from_file(&args.model, params)?;
     let t_load = t0.elapsed().as_secs_f64();
     let (point, direction) = parse_tool(&args.tool, machine.model.units.scale())?;
@@ -139,7 +141,8 @@ pub fn run(args: PoseArgs) -> Result<ExitCode> {
     println!("joint coordinates:");
     for j in &joints {
         let v = j["value"].as_f64().unwrap_or(f64::NAN);
-        let (value, unit) = if j["type"] == "P" { (v * 1e3, "mm") } else { (v.to_degrees(), "deg") };
+        let (value, unit) =
+            if j["type"] == "P" { (v * 1e3, "mm") } else { (v.to_degrees(), "deg") };
         println!("  {:<18} {:>10.3} {unit}", j["name"].as_str().unwrap_or(""), value);
     }
     let line = |label: &str, r: &PoseResult| {
@@ -151,7 +154,10 @@ pub fn run(args: PoseArgs) -> Result<ExitCode> {
         }
         println!("   {:>6} DOFs {:>9.4} s", r.n_dof, r.seconds.iter().sum::<f64>());
     };
-    println!("{:<9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}", "", "kx N/um", "ky N/um", "kz N/um", "f1 Hz", "f2 Hz", "f3 Hz", "f4 Hz");
+    println!(
+        "{:<9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "", "kx N/um", "ky N/um", "kz N/um", "f1 Hz", "f2 Hz", "f3 Hz", "f4 Hz"
+    );
     line("reduced", &reduced);
     if let Some(f) = &full {
         line("full", f);

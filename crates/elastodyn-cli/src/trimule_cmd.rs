@@ -97,8 +97,13 @@ pub fn subset(n: usize) -> Vec<[f64; 2]> {
 pub fn run(args: TrimuleArgs) -> Result<ExitCode> {
     let t_start = Instant::now();
     let model_path = args.model.clone().unwrap_or_else(default_model);
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let params = MachineParams { modes: args.modes.max(4), cache_dir: args.cache.clone(), ..Default::default() };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let params = MachineParams {
+        modes: args.modes.max(4),
+        cache_dir: args.cache.clone(),
+        ..Default::default()
+    };
     let t0 = Instant::now();
     let machine = MachineModel::from_file(&model_path, params)
         .with_context(|| format!("loading {}", model_path.display()))?;
@@ -145,7 +150,9 @@ pub fn run(args: TrimuleArgs) -> Result<ExitCode> {
             let out = machine
                 .solve_pose(target, dir, None)
                 .and_then(|poses| machine.evaluate(&poses, false))
-                .map(|r| (r.joint_values.iter().map(|v| v.unwrap_or(f64::NAN)).collect(), quantities(&r)))
+                .map(|r| {
+                    (r.joint_values.iter().map(|v| v.unwrap_or(f64::NAN)).collect(), quantities(&r))
+                })
                 .map_err(|e| format!("pose ({:.1}, {:.1}) mm: {e}", p[0], p[1]));
             if out.is_err() {
                 failures.fetch_add(1, Ordering::Relaxed);
@@ -164,7 +171,9 @@ pub fn run(args: TrimuleArgs) -> Result<ExitCode> {
     let joint_names: Vec<String> = machine.model.joints.iter().map(|j| j.name.clone()).collect();
     let mut header: Vec<String> = vec!["x_mm".into(), "y_mm".into(), "z_mm".into()];
     header.extend(joint_names.iter().map(|n| format!("{n} (rad or m)")));
-    header.extend(QUANTITIES.iter().zip(UNITS).map(|(q, u)| format!("{q}_{}", u.replace('/', "_per_"))));
+    header.extend(
+        QUANTITIES.iter().zip(UNITS).map(|(q, u)| format!("{q}_{}", u.replace('/', "_per_"))),
+    );
     let mut csv_rows = Vec::with_capacity(points.len());
     let mut values: Vec<Vec<f64>> = vec![Vec::with_capacity(points.len()); 7];
     for (p, r) in points.iter().zip(&rows) {
@@ -239,7 +248,8 @@ pub fn run(args: TrimuleArgs) -> Result<ExitCode> {
     };
     let ok = points.len() - n_fail;
     let per_pose = t_map / ok.max(1) as f64;
-    let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+    let mean =
+        |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
     let max_rel_obj: serde_json::Map<String, serde_json::Value> = QUANTITIES
         .iter()
         .zip(max_rel)
@@ -280,7 +290,10 @@ pub fn run(args: TrimuleArgs) -> Result<ExitCode> {
     }
     // ---- digest -----------------------------------------------------------------------------
     println!("TriMule at (0, -200, 1125) mm, tool along +z (the paper's Table 5):");
-    println!("{:<16} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>10}", "", "kx N/um", "ky N/um", "kz N/um", "f1 Hz", "f2 Hz", "f3 Hz", "f4 Hz", "time");
+    println!(
+        "{:<16} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>10}",
+        "", "kx N/um", "ky N/um", "kz N/um", "f1 Hz", "f2 Hz", "f3 Hz", "f4 Hz", "time"
+    );
     let print_row = |label: &str, q: &[f64; 7], t: Option<f64>| {
         print!("{label:<16}");
         for x in q {

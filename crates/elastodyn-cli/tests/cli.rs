@@ -333,3 +333,135 @@ fn reduce_four_junction_link() {
         assert!(((r - f) / f).abs() < 1e-9, "{r} vs {f}");
     }
 }
+
+/// `pose` on the two-link example with the full FE reference: the JSON has the keys;
+/// the reduced model is statically exact through the joints' virtual nodes (Craig–Bampton with
+/// condensed junctions at the joint points), so the tool stiffness agrees with the full model
+/// to 1e-6 (measured ~1e-10; the residual is the two solvers' round-off), and its frequencies lie
+/// above the full ones (Rayleigh–Ritz) within 0.1 % (measured ≤ 2e-5). The mode shapes are
+/// written as one VTU per mode and a PVD collection.
+#[test]
+fn pose_two_links_reduced_vs_full() {
+    let dir = tmp("pose_vtu");
+    let cache = tmp("pose_cache");
+    let out = elastodyn(&[
+        "pose",
+        &repo("models/examples/two_links.toml"),
+        "--tool",
+        "710,0,90",
+        "--modes",
+        "4",
+        "--full",
+        "--json",
+        "--vtu",
+        &dir.to_string_lossy(),
+        "--cache",
+        &cache.to_string_lossy(),
+    ]);
+    let v = stdout_json(&out);
+    let (kr, kf) = (floats(&v["k_n_per_um"]), floats(&v["full"]["k_n_per_um"]));
+    let (fr, ff) = (floats(&v["frequencies_hz"]), floats(&v["full"]["frequencies_hz"]));
+    assert_eq!((kr.len(), fr.len()), (3, 4));
+    for (r, f) in kr.iter().zip(&kf) {
+        assert!(((r - f) / f).abs() < 1e-6, "k {r} vs {f}");
+    }
+    for (r, f) in fr.iter().zip(&ff) {
+        assert!(*r >= f * (1.0 - 1e-9) && (r - f) / f < 1e-3, "f {r} vs {f}");
+    }
+    assert!(v["seconds"]["total"].as_f64().unwrap() > 0.0);
+    assert!(v["full"]["seconds"]["total"].as_f64().unwrap() > 0.0);
+    for sub in ["reduced", "full"] {
+        assert!(dir.join(sub).join("mode_01.vtu").exists());
+        assert!(dir.join(sub).join("modes.pvd").exists());
+    }
+    // a second run reads the reduced models from the cache
+    let again = stdout_json(&elastodyn(&[
+        "pose",
+        &repo("models/examples/two_links.toml"),
+        "--tool",
+        "710,0,90",
+        "--json",
+        "--cache",
+        &cache.to_string_lossy(),
+    ]));
+    assert!(again["bodies"].as_array().unwrap().iter().all(|b| b["cached"] == true));
+}
+
+#[test]
+fn error_pose_bad_tool_and_model() {
+    let out = elastodyn(&["pose", &repo("models/examples/two_links.toml"), "--tool", "1,2"]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("expected 3 or 6 numbers"), "{}", stderr(&out));
+    let bad = tmp("bad_model.toml");
+    std::fs::write(
+        &bad,
+        "units = \"mm\"\n[[body]]\nname = \"a\"\nmesh = \"nope.msh\"\nmaterial = \"steel\"\n",
+    )
+    .unwrap();
+    let out = elastodyn(&["pose", &bad.to_string_lossy(), "--tool", "0,0,0"]);
+    assert!(!out.status.success());
+    let e = stderr(&out);
+    assert!(e.contains("bad_model.toml:"), "{e}");
+}
+
+/// `trimule` on a small map without the full reference: the summary JSON has the keys,
+/// the outputs exist and parse (map.csv has one row per pose and the seven quantities), and
+/// the map is symmetric about x = 0 within the meshes' asymmetry (the grid is mirror-symmetric;
+/// the parts are meshed without symmetry: 1 %, the bound of the library's TriMule test).
+#[test]
+fn trimule_small_map() {
+    let out_dir = tmp("trimule_out");
+    let cache = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("trimule-cache");
+    let v = stdout_json(&elastodyn(&[
+        "trimule",
+        "--grid",
+        "40",
+        "--modes",
+        "4",
+        "--no-full",
+        "--json",
+        "--out",
+        &out_dir.to_string_lossy(),
+        "--cache",
+        &cache.to_string_lossy(),
+    ]));
+    assert_eq!(floats(&v["table5"]["reduced"]["k_n_per_um"]).len(), 3);
+    assert_eq!(floats(&v["table5"]["reduced"]["frequencies_hz"]).len(), 4);
+    let poses = v["map"]["poses"].as_u64().unwrap() as usize;
+    assert!(poses >= 30, "{poses}");
+    assert!(v["map"]["seconds_per_pose"].as_f64().unwrap() > 0.0);
+    for q in ["kx", "ky", "kz", "f1", "f2", "f3", "f4"] {
+        assert!(v["max_rel_diff"].get(q).is_some(), "{q}");
+        assert!(out_dir.join(format!("map_{q}.png")).exists(), "{q}");
+    }
+    let png = std::fs::read(out_dir.join("map_kz.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["map"]["poses"], v["map"]["poses"]);
+    let csv = std::fs::read_to_string(out_dir.join("map.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> =
+        lines.map(|l| l.split(',').map(|x| x.trim().parse::<f64>().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), poses);
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+    // mirror pairs (x, y) and (−x, y): the last seven columns agree within 1 %
+    let n = header.len();
+    let mut pairs = 0;
+    for a in &rows {
+        if a[0] <= 1e-9 {
+            continue;
+        }
+        if let Some(b) =
+            rows.iter().find(|b| (b[0] + a[0]).abs() < 1e-6 && (b[1] - a[1]).abs() < 1e-6)
+        {
+            pairs += 1;
+            for k in n - 7..n {
+                assert!(((a[k] - b[k]) / b[k]).abs() < 1e-2, "column {k} at ({}, {})", a[0], a[1]);
+            }
+        }
+    }
+    assert!(pairs > 5, "{pairs}");
+    assert!(out_dir.join("modes_reduced").join("modes.pvd").exists());
+}
