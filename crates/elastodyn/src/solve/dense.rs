@@ -1,8 +1,22 @@
-//! Dense symmetric-definite pencils for reduced models (method.md: the reduced stiffness and
-//! mass of the synthesized mechanism): all eigenpairs of `K φ = λ M φ` with `K` symmetric and
-//! `M` SPD, by the Cholesky reduction `M = L Lᵀ`, `C = L⁻¹ K L⁻ᵀ`, `C z = λ z`, `φ = L⁻ᵀ z`
-//! (Golub & Van Loan, *Matrix Computations*, 4th ed., 2013, §8.7.2, Algorithm 8.7.1), with
-//! faer's dense Cholesky and self-adjoint eigensolver; and dense SPD solves.
+//! Dense symmetric eigenproblems and SPD solves for reduced models (method.md: the reduced
+//! stiffness and mass of the synthesized mechanism):
+//! - [`symmetric_eigen`]: all eigenpairs of a symmetric matrix (faer's self-adjoint
+//!   eigensolver — Householder tridiagonalisation, then QR iteration below 128 rows and
+//!   divide and conquer above — applied to the matrix scaled by a power of two to unit
+//!   largest entry, see below);
+//! - [`generalized_eigen`]: all eigenpairs of `K φ = λ M φ` with `K` symmetric and `M` SPD, by
+//!   the Cholesky reduction `M = L Lᵀ`, `C = L⁻¹ K L⁻ᵀ`, `C z = λ z`, `φ = L⁻ᵀ z` (Golub & Van
+//!   Loan, *Matrix Computations*, 4th ed., 2013, §8.7.2, Algorithm 8.7.1);
+//! - [`solve_spd`]: dense SPD solves.
+//!
+//! **Why the scaling.** faer 0.24.4's divide-and-conquer path is not scale invariant: on
+//! `A = Q diag(d) Qᵀ` (`Q` random orthogonal, `n = 130`, `d` geometric on `[1e8, 1e10]`) it
+//! returns pairs with `‖Au − su‖ / ‖A‖ ≈ 2e-8` (`5e-8` at `n = 200`; `2e-4` on a 357-DOF
+//! machine pencil with `‖C‖ ≈ 1e11`), while the same matrix divided by `2³¹` (exact) gives
+//! `5e-15`, as do spectra near unit size (`[1e4, 1e6]`: `5e-15`; `[1e-8, 1e-6]`: `2e-11`).
+//! Scaling by a power of two changes no rounding of the data, so [`symmetric_eigen`] is
+//! backward stable as LAPACK-style solvers are (`A + E`, `‖E‖ ~ p(n) ε ‖A‖`); the regression
+//! test below reproduces the failure.
 //!
 //! The returned residuals are `‖Kφ − λMφ‖₂ / max(‖Kφ‖₂, |λ|‖Mφ‖₂, n·ε·‖K‖_F·‖φ‖₂)`: the last
 //! term floors the denominator at the roundoff level of a product with `K`, so that rigid
@@ -49,8 +63,43 @@ fn llt(a: MatRef<'_, f64>) -> Result<faer::linalg::solvers::Llt<f64>, SolveError
     })
 }
 
+/// All eigenpairs of a symmetric `n × n` matrix (lower triangle read), eigenvalues ascending
+/// with the eigenvectors as orthonormal columns `n × n`. The matrix is scaled by the power of
+/// two nearest to `1 / max |a_ij|` before faer's solver (module docs) and the eigenvalues are
+/// scaled back, both exactly. Accuracy: backward stable, each eigenvalue within
+/// `~p(n) ε ‖A‖₂` of an exact one (absolute, so small eigenvalues lose relative accuracy in
+/// proportion to `‖A‖ / |λ|`). Errors: not square, non-finite entries, no convergence.
+pub fn symmetric_eigen(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>), SolveError> {
+    let n = check(a, "a")?;
+    let amax = (0..n).fold(0.0f64, |m, j| (j..n).fold(m, |m, i| m.max(a[(i, j)].abs())));
+    if amax == 0.0 {
+        return Ok((vec![0.0; n], Mat::identity(n, n)));
+    }
+    let p = (-amax.log2().round()).exp2();
+    let scaled = Mat::<f64>::from_fn(n, n, |i, j| p * if i >= j { a[(i, j)] } else { a[(j, i)] });
+    let evd =
+        scaled.self_adjoint_eigen(Side::Lower).map_err(|_| SolveError::DenseEigenNoConvergence)?;
+    let s = evd.S().column_vector();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&x, &y| s[x].total_cmp(&s[y]));
+    let values = order.iter().map(|&j| s[j] / p).collect();
+    let u = evd.U();
+    let vectors = Mat::<f64>::from_fn(n, n, |i, j| u[(i, order[j])]);
+    Ok((values, vectors))
+}
+
 /// All eigenpairs of `K φ = λ M φ` (`K` symmetric `n × n`, `M` SPD `n × n`; lower triangles
 /// are read). Errors: shapes, non-finite entries, `M` not positive definite.
+///
+/// **Accuracy.** The reduction to `C = L⁻¹ K L⁻ᵀ` and [`symmetric_eigen`] are backward stable
+/// for `C`: every eigenvalue is within `~p(n) ε ‖C‖₂` of an exact one, `‖C‖₂ ≤ ‖K‖₂ ‖M⁻¹‖₂`.
+/// That is an *absolute* bound set by the largest eigenvalue, so `λ` is accurate to a
+/// relative `~ε λ_max / λ` (and the residual of a pair is of that order too): full accuracy
+/// at the top of the spectrum, 1e-9 at the bottom of a machine pencil with `λ_max / λ_min ≈
+/// 1e7` (stiff parts on soft joints). The lowest modes of badly scaled pencils are computed
+/// more accurately through the inverted pencil (`μ = 1/λ` from the Cholesky of `K`, which
+/// needs `K` positive definite), as the per-pose mode solver of the synthesis does. Every
+/// pair's residual is returned (module docs) for the caller to check.
 #[allow(non_snake_case)]
 pub fn generalized_eigen(k: MatRef<'_, f64>, m: MatRef<'_, f64>) -> Result<DenseEigen, SolveError> {
     let n = check(k, "k")?;
@@ -67,14 +116,7 @@ pub fn generalized_eigen(k: MatRef<'_, f64>, m: MatRef<'_, f64>) -> Result<Dense
     let mut c = x.transpose().to_owned();
     solve_lower_triangular_in_place(L.as_ref(), c.as_mut(), Par::Seq);
     let cs = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]));
-    let evd =
-        cs.self_adjoint_eigen(Side::Lower).map_err(|_| SolveError::DenseEigenNoConvergence)?;
-    let s = evd.S().column_vector();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| s[a].total_cmp(&s[b]));
-    let values: Vec<f64> = order.iter().map(|&j| s[j]).collect();
-    let u = evd.U();
-    let mut phi = Mat::<f64>::from_fn(n, n, |i, j| u[(i, order[j])]);
+    let (values, mut phi) = symmetric_eigen(cs.as_ref())?;
     solve_upper_triangular_in_place(L.transpose(), phi.as_mut(), Par::Seq);
     let ms = Mat::<f64>::from_fn(n, n, |i, j| if i >= j { m[(i, j)] } else { m[(j, i)] });
     let kphi = &ks * &phi;
@@ -128,6 +170,10 @@ mod tests {
             Err(SolveError::Dimension { .. })
         ));
         let rect = Mat::<f64>::zeros(2, 3);
+        assert!(matches!(symmetric_eigen(rect.as_ref()), Err(SolveError::NotSquare { .. })));
+        let mut inf = Mat::<f64>::identity(3, 3);
+        inf[(2, 0)] = f64::INFINITY;
+        assert!(matches!(symmetric_eigen(inf.as_ref()), Err(SolveError::NonFinite { .. })));
         assert!(matches!(solve_spd(rect.as_ref(), m2.as_ref()), Err(SolveError::NotSquare { .. })));
         assert!(matches!(solve_spd(k.as_ref(), m2.as_ref()), Err(SolveError::Dimension { .. })));
         let mut knan = k.clone();
@@ -138,7 +184,48 @@ mod tests {
         ));
     }
 
+    /// Orthogonal `n × n` from the QR factorisation of a deterministic pseudo-random matrix.
+    fn orthogonal(n: usize) -> Mat<f64> {
+        let mut st = 7u64;
+        let g = Mat::<f64>::from_fn(n, n, |_, _| {
+            st = st.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (st >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        });
+        g.qr().compute_Q()
+    }
+
     // ---- reference values --------------------------------------------------------------
+
+    /// Regression for faer 0.24.4's divide and conquer (module docs): `A = Q diag(d) Qᵀ`,
+    /// `n = 130` (above faer's 128-row switch to divide and conquer), `d_i = 1e8 · 100^{i/(n−1)}`
+    /// — the spectrum is `d` by construction. Unscaled, faer gives `‖AU − US‖/‖A‖ ≈ 2e-8`.
+    /// Tolerance: backward stability, `p(n) ε ‖A‖` with `‖A‖ = 1e10`: errors measured
+    /// ~5e-15 ‖A‖ (eigenvalues and residuals); 1e-13 ‖A‖ used.
+    #[test]
+    fn symmetric_eigen_large_entries() {
+        let n = 130;
+        let d: Vec<f64> = (0..n).map(|i| 1e8 * 100f64.powf(i as f64 / (n - 1) as f64)).collect();
+        let q = orthogonal(n);
+        let dm = Mat::<f64>::from_fn(n, n, |i, j| if i == j { d[i] } else { 0.0 });
+        let a = &q * &dm * q.transpose();
+        let (s, u) = symmetric_eigen(a.as_ref()).unwrap();
+        let amax = d[n - 1];
+        for i in 0..n {
+            assert!((s[i] - d[i]).abs() < 1e-13 * amax, "λ_{i} = {} vs {}", s[i], d[i]);
+        }
+        let sm = Mat::<f64>::from_fn(n, n, |i, j| if i == j { s[i] } else { 0.0 });
+        let r = &a * &u - &u * &sm;
+        assert!(r.norm_max() < 1e-13 * amax, "residual {:e}", r.norm_max() / amax);
+        // the same pencil through generalized_eigen with M = 4 I: λ = d / 4
+        let m = Mat::<f64>::identity(n, n) * faer::Scale(4.0);
+        let e = generalized_eigen(a.as_ref(), m.as_ref()).unwrap();
+        for i in 0..n {
+            assert!((e.values[i] - d[i] / 4.0).abs() < 1e-13 * amax);
+        }
+        // residuals relative to ‖Kφ‖ ≥ λ_min ‖φ‖: bounded by ε ‖A‖/λ_min · p(n) ≈ 1e-14 · 100
+        assert!(e.relative_residuals.iter().all(|&r| r < 1e-11));
+    }
+
 
     /// Free–free bar of n nodes and n − 1 linear elements with consistent mass (element
     /// stiffness k[1 −1; −1 1], mass (m_e/6)[2 1; 1 2]): u_i = cos(iθ) satisfies every row

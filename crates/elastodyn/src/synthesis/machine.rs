@@ -30,12 +30,13 @@
 #![allow(clippy::needless_range_loop)]
 
 use faer::linalg::solvers::Solve;
+use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatRef, Par, Side};
 
 use crate::joint::Mat6;
 use crate::kinematics::transform::{add, cross, mat_t_vec, mat_vec, norm, scale, skew, sub};
 use crate::kinematics::{Mat3, Pose, Vec3};
-use crate::solve::dense::generalized_eigen;
+use crate::solve::dense::{generalized_eigen, symmetric_eigen};
 use crate::solve::lanczos::{lowest_eigenpairs, EigenParams};
 use crate::solve::sparse::{Cholesky, SolveError};
 use crate::SparseMat;
@@ -309,6 +310,23 @@ pub enum SynthesisError {
         mode: usize,
         /// Residual.
         residual: f64,
+        /// Tolerance.
+        tolerance: f64,
+    },
+    /// The dense mode solver did not reach the residual tolerance within its largest basis.
+    #[error(
+        "modes: {converged} of {wanted} converged with a basis of {basis} vectors (worst \
+         relative residual {worst:e}, tolerance {tolerance:e}); raise `max_basis` or the tolerance"
+    )]
+    NotConverged {
+        /// Leading pairs that passed.
+        converged: usize,
+        /// Pairs wanted.
+        wanted: usize,
+        /// Basis size reached.
+        basis: usize,
+        /// Worst relative residual of the last check (Ritz or true).
+        worst: f64,
         /// Tolerance.
         tolerance: f64,
     },
@@ -1124,6 +1142,9 @@ pub struct ModeParams {
     /// (E × 1000) on soft springs, `λ_max / λ ≈ 1e9`. Lanczos pairs are computed to this
     /// tolerance in their own measure.
     pub tolerance: f64,
+    /// Largest basis of the dense mode solver (columns; `None`: `n_dof`, where the
+    /// Rayleigh–Ritz problem is the whole pencil). Typical use is 3–5 × `count`.
+    pub max_basis: Option<usize>,
     /// Settings of the sparse Lanczos solver (`count`, `tolerance` overwritten).
     pub eigen: EigenParams,
 }
@@ -1133,6 +1154,7 @@ impl Default for ModeParams {
         ModeParams {
             count: 10,
             tolerance: 1e-6,
+            max_basis: None,
             eigen: EigenParams { par: Par::Seq, par_spmm: Par::Seq, ..EigenParams::default() },
         }
     }
@@ -1184,13 +1206,13 @@ fn residual(k: &MachineMatrix, m: &MachineMatrix, phi: &[f64], lambda: f64) -> f
     r / d.max(f64::MIN_POSITIVE)
 }
 
-/// The `count` lowest modes (method.md §5): dense `K`, `M` by a block Krylov space of
-/// `K⁻¹ M` on the Cholesky factor of `K` with Rayleigh–Ritz ([`dense_lowest`]; the full
-/// dense pencil of [`crate::solve::dense::generalized_eigen`] is both slower and, through
-/// faer's divide-and-conquer eigensolver, inaccurate on some ~350-DOF machines); sparse by
-/// shift-invert Lanczos
-/// ([`crate::solve::lanczos::lowest_eigenpairs`]). Every pair's residual is checked against
-/// `params.tolerance`.
+/// The `count` lowest modes (method.md §5). Dense `K`, `M`: Krylov space of the inverted
+/// pencil on the Cholesky factor of `K` ([`dense_lowest`]; the factor of statics is reused by
+/// [`modes_with`]), stopped on the true residual `‖Kφ − λMφ‖ / ‖Kφ‖ ≤ params.tolerance` of
+/// every returned pair, [`SynthesisError::NotConverged`] otherwise. Sparse: shift-invert
+/// Lanczos ([`crate::solve::lanczos::lowest_eigenpairs`]), every pair's residual checked
+/// against `params.tolerance` ([`SynthesisError::Residual`]). Errors also for `count` outside
+/// `1..=n_dof`, a tolerance outside `(0, 1)`, `max_basis < count`, `K` not positive definite.
 pub fn modes(machine: &Machine, params: &ModeParams) -> Result<Modes, SynthesisError> {
     modes_with(machine, None, params)
 }
@@ -1229,7 +1251,20 @@ pub fn modes_with(
                     }
                 }
             };
-            dense_lowest(k, m, f, count, params.tolerance)
+            let max_basis = params.max_basis.unwrap_or(n);
+            if max_basis < count {
+                return Err(SynthesisError::Params {
+                    name: "max_basis",
+                    reason: format!("{max_basis} is fewer than the {count} modes wanted"),
+                });
+            }
+            let (values, vectors, relative_residuals) =
+                dense_lowest(k, m, f, count, params.tolerance, max_basis)?;
+            let frequencies_hz = values
+                .iter()
+                .map(|&l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI))
+                .collect();
+            return Ok(Modes { eigenvalues: values, frequencies_hz, relative_residuals, vectors });
         }
         (MachineMatrix::Sparse(k), MachineMatrix::Sparse(m)) => {
             let p = EigenParams { count, tolerance: params.tolerance, ..params.eigen };
@@ -1447,186 +1482,259 @@ pub fn lagrange_form(
 }
 
 // ================================================================================================
-// Dense eigen-solvers for the per-pose path
+// Dense lowest modes for the per-pose path
 // ================================================================================================
 
-/// All eigenpairs of a small symmetric matrix (ascending), checked: faer's self-adjoint
-/// eigensolver, accepted when every pair satisfies `‖A u − s u‖ ≤ 1e-11 ‖A‖_max n`; else the
-/// cyclic Jacobi method (Golub & Van Loan, *Matrix Computations*, 4th ed., §8.5.3), which is
-/// accurate to rounding. (faer 0.24.4's divide-and-conquer path, used above 64 rows, returned
-/// pairs with residuals of 2e-4 ‖A‖ on a 357-DOF machine's pencil; see the tests.)
-pub(crate) fn sym_eigen(a: &Mat<f64>) -> (Vec<f64>, Mat<f64>) {
-    let n = a.nrows();
-    let amax = a.norm_max();
-    if let Ok(evd) = a.self_adjoint_eigen(Side::Lower) {
-        let s = evd.S().column_vector();
-        let u = evd.U();
-        let au = a * u;
-        let ok = (0..n).all(|j| {
-            let r = (0..n).fold(0.0f64, |m, i| m.max((au[(i, j)] - s[j] * u[(i, j)]).abs()));
-            r <= 1e-11 * amax * n as f64
-        });
-        if ok {
-            let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by(|&x, &y| s[x].total_cmp(&s[y]));
-            let values = order.iter().map(|&j| s[j]).collect();
-            let vectors = Mat::from_fn(n, n, |i, j| u[(i, order[j])]);
-            return (values, vectors);
-        }
-    }
-    jacobi_eigen(a)
+/// Workspace-free helper: `dst ← lhs · rhs` (or `+=`/`−=` with `alpha`), faer's matmul kernel.
+fn gemm(
+    dst: faer::MatMut<'_, f64>,
+    accum: faer::Accum,
+    lhs: MatRef<'_, f64>,
+    rhs: MatRef<'_, f64>,
+    alpha: f64,
+) {
+    faer::linalg::matmul::matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
 }
 
-/// Cyclic Jacobi eigen-decomposition of a symmetric matrix (ascending eigenvalues).
-fn jacobi_eigen(a0: &Mat<f64>) -> (Vec<f64>, Mat<f64>) {
-    let n = a0.nrows();
-    let mut a = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (a0[(i, j)] + a0[(j, i)]));
-    let mut v = Mat::<f64>::identity(n, n);
-    for _sweep in 0..100 {
-        let mut off = 0.0;
-        let mut diag = 0.0;
-        for j in 0..n {
-            diag += a[(j, j)] * a[(j, j)];
-            for i in 0..j {
-                off += a[(i, j)] * a[(i, j)];
+/// Deterministic pseudo-random numbers in `[−½, ½)` (SplitMix64) for start and restart blocks.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
+/// Orthonormalises columns `j0..j1` of `v` against columns `0..j0` and among themselves:
+/// classical Gram–Schmidt against the basis, twice (Giraud et al., *Numer. Math.* 101 (2005)
+/// 87–100: two passes give orthogonality to rounding), then modified Gram–Schmidt inside the
+/// block, twice per column. A column that loses more than `1 − 1e-10` of its norm (a
+/// direction already in the basis) is replaced by a random one and redone. `c` is scratch of
+/// at least `j0 × (j1 − j0)`. Returns `false` if no independent column could be found (the
+/// basis spans everything).
+fn orthonormalise(
+    mut v: faer::MatMut<'_, f64>,
+    j0: usize,
+    j1: usize,
+    mut c: faer::MatMut<'_, f64>,
+    rng: &mut Rng,
+) -> bool {
+    let n = v.nrows();
+    let b = j1 - j0;
+    if j0 > 0 {
+        for _ in 0..2 {
+            let (basis, rest) = v.rb_mut().split_at_col_mut(j0);
+            let mut block = rest.subcols_mut(0, b);
+            let mut cb = c.rb_mut().submatrix_mut(0, 0, j0, b);
+            gemm(cb.rb_mut(), faer::Accum::Replace, basis.rb().transpose(), block.rb(), 1.0);
+            gemm(block.rb_mut(), faer::Accum::Add, basis.rb(), cb.rb(), -1.0);
+        }
+    }
+    for j in j0..j1 {
+        let mut tries = 0;
+        loop {
+            let before = v.rb().col(j).norm_l2();
+            {
+                let (left, mut right) = v.rb_mut().split_at_col_mut(j);
+                let mut vj = right.rb_mut().col_mut(0);
+                for _ in 0..2 {
+                    for i in j0..j {
+                        let vi = left.rb().col(i);
+                        let d = vi.transpose() * vj.rb();
+                        for r in 0..n {
+                            vj[r] -= d * vi[r];
+                        }
+                    }
+                }
             }
-        }
-        if off <= 1e-32 * diag || off == 0.0 {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                let apq = a[(p, q)];
-                if apq == 0.0 {
-                    continue;
+            let after = v.rb().col(j).norm_l2();
+            if after > 1e-10 * before && after > 0.0 && after.is_finite() {
+                let inv = 1.0 / after;
+                for r in 0..n {
+                    v[(r, j)] *= inv;
                 }
-                let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[(k, p)], a[(k, q)]);
-                    a[(k, p)] = c * akp - s * akq;
-                    a[(k, q)] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[(p, k)], a[(q, k)]);
-                    a[(p, k)] = c * apk - s * aqk;
-                    a[(q, k)] = s * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let (vkp, vkq) = (v[(k, p)], v[(k, q)]);
-                    v[(k, p)] = c * vkp - s * vkq;
-                    v[(k, q)] = s * vkp + c * vkq;
-                }
+                break;
+            }
+            tries += 1;
+            if tries > 3 || j + 1 > n {
+                return false;
+            }
+            for r in 0..n {
+                v[(r, j)] = rng.next();
             }
         }
     }
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&x, &y| a[(x, x)].total_cmp(&a[(y, y)]));
-    let values = order.iter().map(|&j| a[(j, j)]).collect();
-    let vectors = Mat::from_fn(n, n, |i, j| v[(i, order[j])]);
-    (values, vectors)
+    true
 }
 
-/// The `count` lowest eigenpairs of the dense pencil `(K, M)`, `K` SPD with Cholesky `llt`:
-/// block Krylov space of `K⁻¹ M` (M-orthonormal basis, classical Gram–Schmidt twice, Giraud et
-/// al., *Numer. Math.* 101 (2005) 87–100), Rayleigh–Ritz on the whole basis (`Vᵀ K V`, small,
-/// [`sym_eigen`]), extended block by block until every wanted pair has
-/// `‖Kφ − λMφ‖ / ‖Kφ‖ ≤ tol` (at most `n` columns, where it is exact).
+/// Result of [`dense_lowest`]: ascending `λ`, `M`-normalised shapes `n × count`, true
+/// relative residuals.
+type DenseModes = (Vec<f64>, Mat<f64>, Vec<f64>);
+
+/// The `count` lowest eigenpairs of the dense pencil `(K, M)`, `K` SPD with Cholesky
+/// `K = L Lᵀ` (`llt`, shared with statics), `M` SPD.
+///
+/// Method: the inverted pencil in symmetric form, `A = L⁻¹ M L⁻ᵀ`, `A z = μ z`, `μ = 1/λ`,
+/// `φ = L⁻ᵀ z` (Ericsson & Ruhe, *Math. Comp.* 35 (1980) 1251–1268, with zero shift): the
+/// wanted modes are the largest, best separated `μ`, and no product with `K` enters the
+/// iteration (so stiff parts on soft joints, `λ_max / λ_min ~ 1e10`, cost no accuracy).
+/// Block Krylov space of `A` (block size `count + 4`, random start) with full
+/// reorthogonalisation ([`orthonormalise`]), Rayleigh–Ritz on the whole basis after each block
+/// (`T = Vᵀ A V` grown by its new columns, [`symmetric_eigen`]). Stopping: every wanted Ritz
+/// pair has `‖A y − θ y‖ ≤ τ θ` (τ = `tol` at first), then the **true** residuals
+/// `‖Kφ − λMφ‖ / ‖Kφ‖` are computed with `K`, `M` on the final vectors; if one exceeds `tol`,
+/// τ is tightened by the excess and the space extended. At `max_basis` columns without
+/// convergence: [`SynthesisError::NotConverged`]. Buffers are allocated once (`n × (max_basis
+/// + block)` for the basis and for `A V`); each step costs two triangular solves with `L`
+/// and one product with `M` on a block, plus `O(n · dim · block)` of orthogonalisation.
+#[allow(non_snake_case)]
 fn dense_lowest(
     k: &Mat<f64>,
     m: &Mat<f64>,
     llt: &faer::linalg::solvers::Llt<f64>,
     count: usize,
     tol: f64,
-) -> (Vec<f64>, Mat<f64>) {
-    let n = k.nrows();
-    let b = (2 * count).clamp(8, 24).min(n);
-    let mut v = Mat::<f64>::zeros(n, 0);
-    let mut mv = Mat::<f64>::zeros(n, 0);
-    let mut kv = Mat::<f64>::zeros(n, 0);
-    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-    let mut rand = move || {
-        seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = seed;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    max_basis: usize,
+) -> Result<DenseModes, SynthesisError> {
+    use faer::linalg::triangular_solve::{
+        solve_lower_triangular_in_place, solve_upper_triangular_in_place,
     };
-    let mut x = Mat::<f64>::from_fn(n, b, |_, _| rand());
-    let mut target = (3 * count + b).min(n);
-    let mut best: Option<(Vec<f64>, Mat<f64>)> = None;
-    loop {
-        // M-orthonormalise x against v (classical Gram–Schmidt, twice), then within the block
-        // by the eigen-decomposition of its Gram matrix (twice; near-dependent directions
-        // dropped): x ← x U Λ^{-½}.
-        for _ in 0..2 {
-            if v.ncols() > 0 {
-                let c = mv.transpose() * &x;
-                x -= &v * &c;
-            }
+    use faer::Accum;
+    let n = k.nrows();
+    let L = llt.L();
+    let dmax = max_basis.clamp(count, n);
+    let b = (count + 4).min(dmax);
+    let mut rng = Rng(0x5eed_1234_abcd_ef01);
+    let mut v = Mat::<f64>::zeros(n, dmax + b);
+    let mut av = Mat::<f64>::zeros(n, dmax);
+    let mut t = Mat::<f64>::zeros(dmax, dmax);
+    let mut c = Mat::<f64>::zeros(dmax + b, b);
+    let mut x = Mat::<f64>::zeros(n, b);
+    let mut y = Mat::<f64>::zeros(n, count);
+    let mut ay = Mat::<f64>::zeros(n, count);
+    let mut kphi = Mat::<f64>::zeros(n, count);
+    let mut mphi = Mat::<f64>::zeros(n, count);
+    for j in 0..b {
+        for i in 0..n {
+            v[(i, j)] = rng.next();
         }
-        let mut ok_block = true;
-        for pass in 0..2 {
-            let mx = m * &x;
-            let g = x.transpose() * &mx;
-            let (gs, gu) = sym_eigen(&g);
-            let gmax = gs.iter().fold(0.0f64, |a, &b| a.max(b));
-            let keep: Vec<usize> = (0..gs.len())
-                .filter(|&i| gs[i] > if pass == 0 { 1e-20 } else { 1e-2 } * gmax && gs[i] > 0.0)
-                .collect();
-            if keep.is_empty() || gmax.is_nan() || gmax <= 0.0 {
-                ok_block = false;
-                break;
-            }
-            let w = Mat::<f64>::from_fn(gs.len(), keep.len(), |r, c| {
-                gu[(r, keep[c])] / gs[keep[c]].sqrt()
-            });
-            x = &x * &w;
-            if pass == 0 && v.ncols() > 0 {
-                let c = mv.transpose() * &x;
-                x -= &v * &c;
-            }
-        }
-        let cols = x.ncols();
-        if !ok_block || cols == 0 {
-            // invariant subspace: restart with a random block
-            if v.ncols() >= n {
-                break;
-            }
-            x = Mat::<f64>::from_fn(n, b, |_, _| rand());
-            continue;
-        }
-        let take = cols.min(n - v.ncols());
-        let xb = x.subcols(0, take).to_owned();
-        let mxb = m * &xb;
-        let kxb = k * &xb;
-        let nv = v.ncols();
-        v = Mat::from_fn(n, nv + take, |i, j| if j < nv { v[(i, j)] } else { xb[(i, j - nv)] });
-        mv = Mat::from_fn(n, nv + take, |i, j| if j < nv { mv[(i, j)] } else { mxb[(i, j - nv)] });
-        kv = Mat::from_fn(n, nv + take, |i, j| if j < nv { kv[(i, j)] } else { kxb[(i, j - nv)] });
-        if v.ncols() >= target || v.ncols() >= n {
-            let a = v.transpose() * &kv;
-            let a = Mat::<f64>::from_fn(a.nrows(), a.ncols(), |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
-            let (s, u) = sym_eigen(&a);
-            let c = count.min(s.len());
-            let us = u.subcols(0, c).to_owned();
-            let phi = &v * &us;
-            let kphi = &kv * &us;
-            let mphi = &mv * &us;
-            let ok = (0..c).all(|j| {
-                let r = (kphi.col(j) - mphi.col(j) * faer::Scale(s[j])).norm_l2();
-                r <= tol * kphi.col(j).norm_l2()
-            });
-            best = Some((s[..c].to_vec(), phi));
-            if (ok && c == count) || v.ncols() >= n {
-                break;
-            }
-            target = (target + b).min(n);
-        }
-        x = llt.solve(&mxb);
     }
-    best.unwrap_or_else(|| (Vec::new(), Mat::zeros(n, 0)))
+    if !orthonormalise(v.as_mut(), 0, b, c.as_mut(), &mut rng) {
+        return Err(SynthesisError::Params { name: "count", reason: "empty start block".into() });
+    }
+    let mut j = 0; // columns of v with A applied
+    let mut have = b; // orthonormal columns in v
+    let mut ztol = tol;
+    loop {
+        // A on the block v[:, j..have]: X = L⁻ᵀ V, Y = M X, W = L⁻¹ Y
+        let bj = have - j;
+        {
+            let mut xb = x.as_mut().subcols_mut(0, bj);
+            xb.copy_from(v.as_ref().subcols(j, bj));
+            solve_upper_triangular_in_place(L.transpose(), xb.rb_mut(), Par::Seq);
+            let mut w = av.as_mut().subcols_mut(j, bj);
+            gemm(w.rb_mut(), Accum::Replace, m.as_ref(), xb.rb(), 1.0);
+            solve_lower_triangular_in_place(L, w.rb_mut(), Par::Seq);
+        }
+        // T's new columns: V[:, 0..j+bj]ᵀ W (the rows of the new block included)
+        let jn = j + bj;
+        {
+            let mut tc = t.as_mut().submatrix_mut(0, j, jn, bj);
+            gemm(tc.rb_mut(), Accum::Replace, v.as_ref().subcols(0, jn).transpose(), av.as_ref().subcols(j, bj), 1.0);
+            for cc in j..jn {
+                for r in 0..j {
+                    t[(cc, r)] = t[(r, cc)];
+                }
+                for r in j..cc {
+                    let s = 0.5 * (t[(r, cc)] + t[(cc, r)]);
+                    t[(r, cc)] = s;
+                    t[(cc, r)] = s;
+                }
+            }
+        }
+        j = jn;
+        // next block: W orthonormalised against the basis
+        let next = (dmax - j).min(b);
+        if next > 0 {
+            let (src, dst) = (av.as_ref().subcols(j - bj, next.min(bj)), j);
+            let mut target = v.as_mut().subcols_mut(dst, next);
+            target.rb_mut().subcols_mut(0, next.min(bj)).copy_from(src);
+            for cc in next.min(bj)..next {
+                for i in 0..n {
+                    target[(i, cc)] = rng.next();
+                }
+            }
+            if orthonormalise(v.as_mut(), j, j + next, c.as_mut(), &mut rng) {
+                have = j + next;
+            }
+        }
+        if j >= count.max(2 * b).min(dmax) || have == j {
+            // Rayleigh–Ritz: the `count` largest θ of T (j × j)
+            let (theta, s) = symmetric_eigen(t.as_ref().submatrix(0, 0, j, j))
+                .map_err(|source| SynthesisError::Solve { what: "Rayleigh–Ritz", source })?;
+            let sw = Mat::<f64>::from_fn(j, count, |r, q| s[(r, j - 1 - q)]);
+            let th: Vec<f64> = (0..count).map(|q| theta[j - 1 - q]).collect();
+            gemm(y.as_mut(), Accum::Replace, v.as_ref().subcols(0, j), sw.as_ref(), 1.0);
+            gemm(ay.as_mut(), Accum::Replace, av.as_ref().subcols(0, j), sw.as_ref(), 1.0);
+            let zres: Vec<f64> = (0..count)
+                .map(|q| {
+                    let r = (0..n).fold(0.0, |a, i| {
+                        let d = ay[(i, q)] - th[q] * y[(i, q)];
+                        a + d * d
+                    });
+                    r.sqrt() / th[q].abs().max(f64::MIN_POSITIVE)
+                })
+                .collect();
+            let mut converged = zres.iter().take_while(|&&r| r <= ztol).count();
+            let worst;
+            if converged == count && th.iter().all(|&x| x > 0.0) {
+                // φ = L⁻ᵀ y / √θ: φᵀKφ = yᵀy / θ = 1/θ = λ, φᵀMφ = yᵀAy / θ = 1 (M-normalised)
+                solve_upper_triangular_in_place(L.transpose(), y.as_mut(), Par::Seq);
+                for q in 0..count {
+                    let sc = 1.0 / th[q].sqrt();
+                    for i in 0..n {
+                        y[(i, q)] *= sc;
+                    }
+                }
+                gemm(kphi.as_mut(), Accum::Replace, k.as_ref(), y.as_ref(), 1.0);
+                gemm(mphi.as_mut(), Accum::Replace, m.as_ref(), y.as_ref(), 1.0);
+                let lambda: Vec<f64> = th.iter().map(|&x| 1.0 / x).collect();
+                let res: Vec<f64> = (0..count)
+                    .map(|q| {
+                        let (mut r, mut d) = (0.0, 0.0);
+                        for i in 0..n {
+                            let e = kphi[(i, q)] - lambda[q] * mphi[(i, q)];
+                            r += e * e;
+                            d += kphi[(i, q)] * kphi[(i, q)];
+                        }
+                        (r / d.max(f64::MIN_POSITIVE)).sqrt()
+                    })
+                    .collect();
+                let w = res.iter().fold(0.0f64, |a, &r| a.max(r));
+                if w <= tol {
+                    return Ok((lambda, y, res));
+                }
+                // tighten the Ritz test by the observed excess and go on
+                let zworst = zres.iter().fold(0.0f64, |a, &r| a.max(r));
+                ztol = (zworst * tol / w).min(0.5 * ztol);
+                worst = w;
+                converged = res.iter().take_while(|&&r| r <= tol).count();
+            } else {
+                worst = zres.iter().fold(0.0f64, |a, &r| a.max(r));
+            }
+            if have == j {
+                return Err(SynthesisError::NotConverged {
+                    converged,
+                    wanted: count,
+                    basis: j,
+                    worst,
+                    tolerance: tol,
+                });
+            }
+        }
+    }
 }

@@ -572,12 +572,16 @@ fn surface_vs_condensed_junction() {
 
 // ---- measurement ---------------------------------------------------------------------------
 
-/// Per-pose cost on ~350 DOFs: 11 steel cubes with 3 condensed junctions (18 + 15 modes = 33
-/// DOFs each) in a chain of springs, grounded at the first: assemble (rotations included) +
-/// Cholesky + 3 load cases (6 columns) + 10 modes. Run with `--ignored --nocapture`.
-#[test]
-#[ignore]
-fn timing_per_pose_350_dofs() {
+/// The timing machine: `nb` steel cubes `[0, A]³` (4 × 2 × 2 cells) with 3 condensed junctions
+/// (xmin, xmax, a pad on ymax; 18 + 15 modes = 33 DOFs each) in a chain of springs, grounded
+/// rigidly at the first body's xmin; tool at the last body's xmax.
+struct SpringChain {
+    blocks: Vec<BodyBlock>,
+    poses: Vec<Pose>,
+    connections: Vec<Connection>,
+}
+
+fn spring_chain(nb: usize) -> SpringChain {
     let mut mesh = box_mesh(&BoxParams {
         size: [A; 3],
         origin: [0.0; 3],
@@ -608,7 +612,6 @@ fn timing_per_pose_350_dofs() {
         &ReduceParams { modes: 15, ..Default::default() },
     )
     .expect("reduction");
-    let nb = 11;
     let face = |x: f64| [x, A / 2.0, A / 2.0];
     let blocks: Vec<BodyBlock> = (0..nb)
         .map(|i| {
@@ -623,7 +626,6 @@ fn timing_per_pose_350_dofs() {
             .unwrap()
         })
         .collect();
-    let bodies: Vec<&BodyBlock> = blocks.iter().collect();
     let g = Pose::new(rot([0.1, 0.5, 1.0], 0.6), [0.1, 0.2, 0.3]);
     let poses: Vec<Pose> =
         (0..nb).map(|i| g.compose(&Pose::translation([A * i as f64, 0.0, 0.0]))).collect();
@@ -637,11 +639,102 @@ fn timing_per_pose_350_dofs() {
             k: spring(&rot([1.0, 0.0, i as f64], 0.3), [2e8, 3e8, 5e8], [2e6, 3e6, 1e6]),
         });
     }
+    SpringChain { blocks, poses, connections }
+}
+
+fn dense_km(m: &Machine) -> (&Mat<f64>, &Mat<f64>) {
+    match (&m.k, &m.m) {
+        (MachineMatrix::Dense(k), MachineMatrix::Dense(mm)) => (k, mm),
+        _ => panic!("dense expected"),
+    }
+}
+
+/// The dense mode solver (Krylov space of the inverted pencil, stopped on true residuals)
+/// against the full dense pencil ([`crate::solve::dense::generalized_eigen`], an independent
+/// method: Cholesky of `M`, all eigenpairs) on a 9-body, 297-DOF spring chain. Tolerance:
+/// the full solver's `λ_i` carries an absolute error `~p(n) ε λ_max` (its docs), here
+/// `λ_max / λ_1 ≈ 1e7`, i.e. ≲ 1e-9 relative on the lowest `λ` (half that on `f`); the Krylov
+/// pairs have residual ≤ 1e-10, so their `λ` errors are of order residual² · λ / gap, far
+/// below. Measured differences are printed; 1e-8 relative on all 10 frequencies.
+#[test]
+fn dense_modes_match_full_eigen() {
+    let c = spring_chain(9);
+    let bodies: Vec<&BodyBlock> = c.blocks.iter().collect();
+    let m = assemble(&bodies, &c.poses, &c.connections).unwrap();
+    let (k, mm) = dense_km(&m);
+    let md = modes(&m, &ModeParams { count: 10, tolerance: 1e-10, ..Default::default() }).unwrap();
+    let full = crate::solve::dense::generalized_eigen(k.as_ref(), mm.as_ref()).unwrap();
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let mut worst = 0.0f64;
+    for j in 0..10 {
+        let f_full = full.values[j].sqrt() / two_pi;
+        worst = worst.max(rel(md.frequencies_hz[j], f_full));
+    }
+    eprintln!(
+        "{} DOFs: Krylov vs full dense: worst relative frequency difference {worst:.1e}, \
+         residuals ≤ {:.1e}; f = {:.2?} Hz",
+        m.n_dof,
+        md.relative_residuals.iter().fold(0.0f64, |a, &b| a.max(b)),
+        md.frequencies_hz
+    );
+    assert!(m.n_dof > 250);
+    assert!(worst < 1e-8, "frequencies differ by {worst:e}");
+    assert!(md.relative_residuals.iter().all(|&r| r <= 1e-10));
+    // M-orthonormal shapes: ΦᵀMΦ = I to rounding (orthonormal Ritz vectors in L⁻ᵀ coordinates)
+    let g = md.vectors.transpose() * mm * &md.vectors;
+    assert!((&g - Mat::<f64>::identity(10, 10)).norm_max() < 1e-10);
+}
+
+/// Bad input and non-convergence of the dense mode solver are errors, never numbers.
+#[test]
+fn dense_modes_errors() {
+    let c = spring_chain(3);
+    let bodies: Vec<&BodyBlock> = c.blocks.iter().collect();
+    let m = assemble(&bodies, &c.poses, &c.connections).unwrap();
+    let p = |count, tolerance, max_basis| ModeParams {
+        count,
+        tolerance,
+        max_basis,
+        ..Default::default()
+    };
+    for (params, name) in [
+        (p(0, 1e-6, None), "count"),
+        (p(m.n_dof + 1, 1e-6, None), "count"),
+        (p(10, 0.0, None), "tolerance"),
+        (p(10, f64::NAN, None), "tolerance"),
+        (p(10, 1e-6, Some(9)), "max_basis"),
+    ] {
+        match modes(&m, &params) {
+            Err(SynthesisError::Params { name: got, .. }) => assert_eq!(got, name),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+    // a basis of exactly `count` vectors (the random start block) cannot reach 1e-12
+    match modes(&m, &p(10, 1e-12, Some(10))) {
+        Err(SynthesisError::NotConverged { wanted: 10, basis: 10, worst, .. }) => {
+            assert!(worst > 1e-12)
+        }
+        other => panic!("{other:?}"),
+    }
+    // the whole space (n_dof columns) is exact: converges at any reasonable tolerance
+    let all = modes(&m, &p(m.n_dof, 1e-6, None)).unwrap();
+    assert_eq!(all.eigenvalues.len(), m.n_dof);
+}
+
+/// Per-pose cost on ~350 DOFs ([`spring_chain`] of 11 bodies): assemble (rotations included) +
+/// Cholesky + 3 load cases (6 columns) + 10 modes. Run with `--ignored --nocapture`.
+#[test]
+#[ignore]
+fn timing_per_pose_350_dofs() {
+    let nb = 11;
+    let c = spring_chain(nb);
+    let bodies: Vec<&BodyBlock> = c.blocks.iter().collect();
+    let (poses, connections) = (&c.poses, &c.connections);
     let params = ModeParams { count: 10, ..Default::default() };
-    // The full dense pencil (solve::dense::generalized_eigen, faer's divide-and-conquer
-    // eigensolver above 64 rows) on this machine: its own residual check fails.
+    // The full dense pencil (solve::dense::generalized_eigen): cost and the residuals of its
+    // 10 lowest pairs (~ε λ_max / λ, see its docs).
     {
-        let m = assemble(&bodies, &poses, &connections).unwrap();
+        let m = assemble(&bodies, poses, connections).unwrap();
         if let (MachineMatrix::Dense(k), MachineMatrix::Dense(mm)) = (&m.k, &m.m) {
             let t0 = Instant::now();
             let e = crate::solve::dense::generalized_eigen(k.as_ref(), mm.as_ref()).unwrap();
@@ -657,7 +750,7 @@ fn timing_per_pose_350_dofs() {
     let mut n = 0;
     for _ in 0..reps {
         let t0 = Instant::now();
-        let m = assemble(&bodies, &poses, &connections).unwrap();
+        let m = assemble(&bodies, poses, connections).unwrap();
         let t1 = Instant::now();
         let f = m.factor().unwrap();
         let t2 = Instant::now();
