@@ -219,13 +219,12 @@ mod tests {
         // the same pencil through generalized_eigen with M = 4 I: λ = d / 4
         let m = Mat::<f64>::identity(n, n) * faer::Scale(4.0);
         let e = generalized_eigen(a.as_ref(), m.as_ref()).unwrap();
-        for i in 0..n {
-            assert!((e.values[i] - d[i] / 4.0).abs() < 1e-13 * amax);
+        for (i, &di) in d.iter().enumerate() {
+            assert!((e.values[i] - di / 4.0).abs() < 1e-13 * amax);
         }
         // residuals relative to ‖Kφ‖ ≥ λ_min ‖φ‖: bounded by ε ‖A‖/λ_min · p(n) ≈ 1e-14 · 100
         assert!(e.relative_residuals.iter().all(|&r| r < 1e-11));
     }
-
 
     /// Free–free bar of n nodes and n − 1 linear elements with consistent mass (element
     /// stiffness k[1 −1; −1 1], mass (m_e/6)[2 1; 1 2]): u_i = cos(iθ) satisfies every row

@@ -1260,10 +1260,8 @@ pub fn modes_with(
             }
             let (values, vectors, relative_residuals) =
                 dense_lowest(k, m, f, count, params.tolerance, max_basis)?;
-            let frequencies_hz = values
-                .iter()
-                .map(|&l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI))
-                .collect();
+            let frequencies_hz =
+                values.iter().map(|&l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI)).collect();
             return Ok(Modes { eigenvalues: values, frequencies_hz, relative_residuals, vectors });
         }
         (MachineMatrix::Sparse(k), MachineMatrix::Sparse(m)) => {
@@ -1485,7 +1483,7 @@ pub fn lagrange_form(
 // Dense lowest modes for the per-pose path
 // ================================================================================================
 
-/// Workspace-free helper: `dst ← lhs · rhs` (or `+=`/`−=` with `alpha`), faer's matmul kernel.
+/// `dst ← α lhs · rhs` or `dst += α lhs · rhs` (faer's matmul kernel, sequential).
 fn gemm(
     dst: faer::MatMut<'_, f64>,
     accum: faer::Accum,
@@ -1582,7 +1580,7 @@ type DenseModes = (Vec<f64>, Mat<f64>, Vec<f64>);
 /// `φ = L⁻ᵀ z` (Ericsson & Ruhe, *Math. Comp.* 35 (1980) 1251–1268, with zero shift): the
 /// wanted modes are the largest, best separated `μ`, and no product with `K` enters the
 /// iteration (so stiff parts on soft joints, `λ_max / λ_min ~ 1e10`, cost no accuracy).
-/// Block Krylov space of `A` (block size `count + 4`, random start) with full
+/// Block Krylov space of `A` (block size `⌈count/2⌉ + 3`, random start) with full
 /// reorthogonalisation ([`orthonormalise`]), Rayleigh–Ritz on the whole basis after each block
 /// (`T = Vᵀ A V` grown by its new columns, [`symmetric_eigen`]). Stopping: every wanted Ritz
 /// pair has `‖A y − θ y‖ ≤ τ θ` (τ = `tol` at first), then the **true** residuals
@@ -1607,7 +1605,9 @@ fn dense_lowest(
     let n = k.nrows();
     let L = llt.L();
     let dmax = max_basis.clamp(count, n);
-    let b = (count + 4).min(dmax);
+    // block size: 8 for 10 modes (basis 64 at convergence on the 357-DOF timing machine,
+    // against 84 with 14 and 120 with 20)
+    let b = (count.div_ceil(2) + 3).min(dmax);
     let mut rng = Rng(0x5eed_1234_abcd_ef01);
     let mut v = Mat::<f64>::zeros(n, dmax + b);
     let mut av = Mat::<f64>::zeros(n, dmax);
@@ -1644,7 +1644,13 @@ fn dense_lowest(
         let jn = j + bj;
         {
             let mut tc = t.as_mut().submatrix_mut(0, j, jn, bj);
-            gemm(tc.rb_mut(), Accum::Replace, v.as_ref().subcols(0, jn).transpose(), av.as_ref().subcols(j, bj), 1.0);
+            gemm(
+                tc.rb_mut(),
+                Accum::Replace,
+                v.as_ref().subcols(0, jn).transpose(),
+                av.as_ref().subcols(j, bj),
+                1.0,
+            );
             for cc in j..jn {
                 for r in 0..j {
                     t[(cc, r)] = t[(r, cc)];
