@@ -80,9 +80,8 @@ pub fn result_json(r: &PoseResult, seconds_kinematics: f64) -> serde_json::Value
 
 pub fn run(args: PoseArgs) -> Result<ExitCode> {
     let t0 = Instant::now();
-    let mut params =
+    let params =
         MachineParams { modes: args.modes, cache_dir: args.cache.clone(), ..Default::default() };
-    params.mode_params.tolerance = 1e-4;
     let machine = MachineModel::from_file(&args.model, params)?;
     let t_load = t0.elapsed().as_secs_f64();
     let (point, direction) = parse_tool(&args.tool, machine.model.units.scale())?;

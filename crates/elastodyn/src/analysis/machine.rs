@@ -132,6 +132,14 @@ pub struct MachineParams {
     pub reduce: ReduceParams,
     /// Mode solver settings (`count` is overwritten by `modes`).
     pub mode_params: ModeParams,
+    /// Residual tolerance of the full reference's modes (default 1e-5). The full model's
+    /// soft machine modes have `λ_max / λ ≈ 1e9` (part modes near 100 kHz, machine modes near
+    /// 5 Hz), so the true relative residual `‖Kφ − λMφ‖ / ‖Kφ‖` of a backward-stable solution
+    /// is ~1e-7 at best, and shift-invert Lanczos, which converges in its own (M-norm) measure,
+    /// stalls above that on the TriMule (measured 7.6e-6 for its first mode, with its own
+    /// residual at 1e-8). A residual r perturbs the eigenvalue by O(r²) relative (the
+    /// Rayleigh quotient of a symmetric pencil), far below the reported digits.
+    pub full_mode_tolerance: f64,
 }
 
 impl Default for MachineParams {
@@ -143,6 +151,7 @@ impl Default for MachineParams {
             cache_dir: None,
             reduce: ReduceParams::default(),
             mode_params: ModeParams::default(),
+            full_mode_tolerance: 1e-5,
         }
     }
 }
@@ -513,7 +522,7 @@ impl MachineModel {
             .map(|(p, o)| o.as_ref().or(p.fixed.as_ref()).expect("a block per body"))
             .collect();
         let t_blocks = t0.elapsed().as_secs_f64();
-        self.solve(poses, &blocks, &connections, t_blocks)
+        self.solve(poses, &blocks, &connections, t_blocks, self.params.mode_params.tolerance)
     }
 
     fn solve(
@@ -522,6 +531,7 @@ impl MachineModel {
         blocks: &[&BodyBlock],
         connections: &[Connection],
         t_blocks: f64,
+        tolerance: f64,
     ) -> Result<PoseResult, MachineError> {
         let t0 = Instant::now();
         let machine = assemble(blocks, poses, connections)?;
@@ -533,6 +543,7 @@ impl MachineModel {
         let t0 = Instant::now();
         let mp = ModeParams {
             count: self.params.modes.min(machine.n_dof),
+            tolerance,
             ..self.params.mode_params.clone()
         };
         let modes = modes_with(&machine, Some(&factor), &mp)?;
@@ -694,7 +705,7 @@ impl MachineModel {
         let connections = self.connections(poses)?;
         let refs: Vec<&BodyBlock> = blocks.iter().collect();
         let t_blocks = t0.elapsed().as_secs_f64();
-        self.solve(poses, &refs, &connections, t_blocks)
+        self.solve(poses, &refs, &connections, t_blocks, self.params.full_mode_tolerance)
     }
 
     /// Nodal displacements (global frame, m) of every body for mode `k` of `result`, and the

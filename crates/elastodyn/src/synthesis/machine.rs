@@ -1265,7 +1265,15 @@ pub fn modes_with(
             return Ok(Modes { eigenvalues: values, frequencies_hz, relative_residuals, vectors });
         }
         (MachineMatrix::Sparse(k), MachineMatrix::Sparse(m)) => {
-            let p = EigenParams { count, tolerance: params.tolerance, ..params.eigen };
+            // Lanczos measures convergence in its own (shift-invert, M-norm) terms, in which a
+            // soft mode of a stiff machine looks converged earlier than in the true residual
+            // checked below; 1e-3 of the tolerance leaves that margin (measured on the
+            // TriMule's full model: 5.5e-6 true residual at Lanczos 1e-6, 1e-8 at 1e-9).
+            let p = EigenParams {
+                count,
+                tolerance: (1e-2 * params.tolerance).max(1e-13),
+                ..params.eigen
+            };
             let e = lowest_eigenpairs(k.as_ref(), m.as_ref(), &p)
                 .map_err(|source| SynthesisError::Solve { what: "sparse modes", source })?;
             (e.values, e.vectors)
