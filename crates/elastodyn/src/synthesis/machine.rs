@@ -757,9 +757,244 @@ pub fn assemble(
     })
 }
 
-/// Sparse assembly: triplets of the rotated blocks (`T A Tᵀ` entry by entry) and springs; `K`
-/// and `M` get the union pattern (explicit zeros), as the Lanczos solver requires.
+/// Sparse assembly: the rotated blocks `T A Tᵀ` and the springs, built column by column in
+/// compressed-column form; `K` and `M` get the union pattern (explicit zeros), as the Lanczos
+/// solver requires.
+///
+/// Every local DOF `i` of body `b` has one or three global images `(g, T[g, i])`: its
+/// `dof_map` entry with coefficient 1, or for a DOF of a rotated set (half `h`, position `p`)
+/// the three DOFs of that half with `R[a][p]`; fixed DOFs have none. Global column `g_j`
+/// gathers the local columns `j` that have `g_j` among their images (the inverse map,
+/// built by counting), scatters each stored entry `(i, j)` of `K_b` and `M_b` to the images of
+/// `i` in dense accumulators with a marker (one set per rayon task), adds the springs of the
+/// column, and sorts the touched rows. The pattern is exactly that of summing one triplet per
+/// stored entry and image pair (a dense block stores its nonzero entries; zero coefficients of
+/// `R` still give pattern entries), so the result equals the triplet assembly up to the order
+/// of the sums.
 fn assemble_sparse(
+    bodies: &[&BodyBlock],
+    poses: &[Pose],
+    sets: &[Vec<[usize; 6]>],
+    dof_map: &[Vec<Option<usize>>],
+    n_dof: usize,
+    springs: &[(usize, usize, f64)],
+) -> Result<(SparseMat, SparseMat), SynthesisError> {
+    use rayon::prelude::*;
+    let images: Vec<Images> = bodies
+        .iter()
+        .enumerate()
+        .map(|(b, body)| Images::new(body, &sets[b], &poses[b].r, &dof_map[b]))
+        .collect();
+    // inverse map: for each global column, the local columns (body, j, coefficient) it gathers
+    let mut src_ptr = vec![0usize; n_dof + 1];
+    for img in &images {
+        for i in 0..img.direct.len() {
+            img.for_each(i, |g, _| src_ptr[g + 1] += 1);
+        }
+    }
+    for g in 0..n_dof {
+        src_ptr[g + 1] += src_ptr[g];
+    }
+    let mut fill = src_ptr.clone();
+    let mut sources = vec![(0usize, 0usize, 0.0f64); src_ptr[n_dof]];
+    for (b, img) in images.iter().enumerate() {
+        for j in 0..img.direct.len() {
+            img.for_each(j, |g, c| {
+                sources[fill[g]] = (b, j, c);
+                fill[g] += 1;
+            });
+        }
+    }
+    // springs by column
+    let mut spr_ptr = vec![0usize; n_dof + 1];
+    for &(_, j, _) in springs {
+        spr_ptr[j + 1] += 1;
+    }
+    for g in 0..n_dof {
+        spr_ptr[g + 1] += spr_ptr[g];
+    }
+    let mut fill = spr_ptr.clone();
+    let mut spr = vec![(0usize, 0.0f64); springs.len()];
+    for &(i, j, v) in springs {
+        spr[fill[j]] = (i, v);
+        fill[j] += 1;
+    }
+    // column ranges for the tasks (many small ones: junction columns are much denser)
+    let n_tasks = (16 * rayon::current_num_threads()).clamp(1, n_dof.max(1));
+    let ranges: Vec<(usize, usize)> =
+        (0..n_tasks).map(|t| (t * n_dof / n_tasks, (t + 1) * n_dof / n_tasks)).collect();
+    let chunks: Vec<Chunk> = ranges
+        .into_par_iter()
+        .map_init(
+            || Accumulator::new(n_dof),
+            |acc, (c0, c1)| {
+                let mut out = Chunk { counts: Vec::with_capacity(c1 - c0), ..Default::default() };
+                for gj in c0..c1 {
+                    acc.rows.clear();
+                    for &(b, j, cj) in &sources[src_ptr[gj]..src_ptr[gj + 1]] {
+                        let img = &images[b];
+                        for_each_in_col(&bodies[b].k, j, |i, v| {
+                            img.for_each(i, |gi, ci| acc.add::<false>(gi, gj, ci * v * cj))
+                        });
+                        for_each_in_col(&bodies[b].m, j, |i, v| {
+                            img.for_each(i, |gi, ci| acc.add::<true>(gi, gj, ci * v * cj))
+                        });
+                    }
+                    for &(gi, v) in &spr[spr_ptr[gj]..spr_ptr[gj + 1]] {
+                        acc.add::<false>(gi, gj, v);
+                    }
+                    acc.rows.sort_unstable();
+                    out.counts.push(acc.rows.len());
+                    out.rows.extend_from_slice(&acc.rows);
+                    out.k.extend(acc.rows.iter().map(|&g| acc.k[g]));
+                    out.m.extend(acc.rows.iter().map(|&g| acc.m[g]));
+                }
+                out
+            },
+        )
+        .collect();
+    // concatenate, freeing each chunk once copied
+    let nnz: usize = chunks.iter().map(|c| c.rows.len()).sum();
+    let mut col_ptr = Vec::with_capacity(n_dof + 1);
+    col_ptr.push(0usize);
+    let (mut rows, mut kv, mut mv) =
+        (Vec::with_capacity(nnz), Vec::with_capacity(nnz), Vec::with_capacity(nnz));
+    for c in chunks {
+        for n in c.counts {
+            col_ptr.push(col_ptr.last().copied().unwrap_or(0) + n);
+        }
+        rows.extend_from_slice(&c.rows);
+        kv.extend_from_slice(&c.k);
+        mv.extend_from_slice(&c.m);
+    }
+    let sym = faer::sparse::SymbolicSparseColMat::new_checked(n_dof, n_dof, col_ptr, None, rows);
+    Ok((SparseMat::new(sym.clone(), kv), SparseMat::new(sym, mv)))
+}
+
+/// Flag of [`Images::direct`]: the DOF is rotated, the low bits index [`Images::rotated`].
+const ROTATED: usize = 1 << (usize::BITS - 1);
+
+/// The global images `(g, T[g, i])` of a body's local DOFs (see [`assemble_sparse`]).
+struct Images {
+    /// Per local DOF: its global DOF (coefficient 1), `usize::MAX` if fixed, or
+    /// `ROTATED | r` for a rotated one.
+    direct: Vec<usize>,
+    /// Images of the rotated DOFs: up to three `(g, R[a][p])`, and how many.
+    rotated: Vec<([(usize, f64); 3], usize)>,
+}
+
+impl Images {
+    fn new(body: &BodyBlock, sets: &[[usize; 6]], r: &Mat3, map: &[Option<usize>]) -> Self {
+        let n = body.k.dim();
+        let role = rotation_roles(n, sets);
+        let mut direct = vec![usize::MAX; n];
+        let mut rotated = Vec::new();
+        for i in 0..n {
+            match role[i] {
+                None => direct[i] = map[i].unwrap_or(usize::MAX),
+                Some((s, h, p)) => {
+                    let d = sets[s];
+                    let mut img = [(0usize, 0.0f64); 3];
+                    let mut cnt = 0;
+                    for a in 0..3 {
+                        if let Some(g) = map[d[3 * h + a]] {
+                            img[cnt] = (g, r[a][p]);
+                            cnt += 1;
+                        }
+                    }
+                    direct[i] = ROTATED | rotated.len();
+                    rotated.push((img, cnt));
+                }
+            }
+        }
+        Images { direct, rotated }
+    }
+
+    /// Calls `f(g, coefficient)` for each image of local DOF `i`.
+    #[inline(always)]
+    fn for_each(&self, i: usize, mut f: impl FnMut(usize, f64)) {
+        let d = self.direct[i];
+        if d == usize::MAX {
+        } else if d & ROTATED == 0 {
+            f(d, 1.0);
+        } else {
+            let (img, cnt) = &self.rotated[d & !ROTATED];
+            for &(g, c) in &img[..*cnt] {
+                f(g, c);
+            }
+        }
+    }
+}
+
+/// Calls `f(i, a_ij)` for each stored entry of column `j` (a dense block: its nonzeros).
+#[inline(always)]
+fn for_each_in_col(a: &BlockMatrix, j: usize, mut f: impl FnMut(usize, f64)) {
+    match a {
+        BlockMatrix::Dense(a) => {
+            for (i, &v) in a.col_as_slice(j).iter().enumerate() {
+                if v != 0.0 {
+                    f(i, v);
+                }
+            }
+        }
+        BlockMatrix::Sparse(a) => {
+            let rows = a.symbolic().row_idx_of_col_raw(j);
+            for (&i, &v) in rows.iter().zip(a.val_of_col(j)) {
+                f(i, v);
+            }
+        }
+    }
+}
+
+/// Dense accumulators of one global column of `K` and `M` with a marker (the column being
+/// built) and the list of touched rows.
+struct Accumulator {
+    mark: Vec<usize>,
+    k: Vec<f64>,
+    m: Vec<f64>,
+    rows: Vec<usize>,
+}
+
+impl Accumulator {
+    fn new(n: usize) -> Self {
+        Accumulator {
+            mark: vec![usize::MAX; n],
+            k: vec![0.0; n],
+            m: vec![0.0; n],
+            rows: Vec::new(),
+        }
+    }
+
+    /// Adds `w` at row `g` of column `col`, to `M` if `MASS`, else to `K`.
+    #[inline(always)]
+    fn add<const MASS: bool>(&mut self, g: usize, col: usize, w: f64) {
+        if self.mark[g] != col {
+            self.mark[g] = col;
+            self.k[g] = 0.0;
+            self.m[g] = 0.0;
+            self.rows.push(g);
+        }
+        if MASS {
+            self.m[g] += w;
+        } else {
+            self.k[g] += w;
+        }
+    }
+}
+
+/// One task's columns: entries per column, rows, `K` and `M` values.
+#[derive(Default)]
+struct Chunk {
+    counts: Vec<usize>,
+    rows: Vec<usize>,
+    k: Vec<f64>,
+    m: Vec<f64>,
+}
+
+#[cfg(test)]
+/// The former sparse assembly (kept for the comparison tests): triplets of the rotated blocks (`T A Tᵀ` entry by entry) and springs; `K`
+/// and `M` get the union pattern (explicit zeros), as the Lanczos solver requires.
+pub(super) fn assemble_sparse_triplets(
     bodies: &[&BodyBlock],
     poses: &[Pose],
     sets: &[Vec<[usize; 6]>],

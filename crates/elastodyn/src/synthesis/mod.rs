@@ -9,3 +9,5 @@ pub mod reduced;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_sparse;

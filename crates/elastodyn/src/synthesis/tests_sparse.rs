@@ -1,0 +1,376 @@
+//! Tests of the sparse machine assembly ([`super::machine::assemble`] with full FE body
+//! blocks): the compressed-column assembly must equal the dense assembly (an independent code
+//! path: `T A Tᵀ` by rotating whole rows and columns of the block, then scattering) entry by
+//! entry, and the former triplet assembly in pattern and values; then a measurement of both on
+//! three ~29k-DOF TET10 boxes.
+//!
+//! Tolerance: every assembled entry is a sum of at most a few dozen products `c_i a_ij c_j`
+//! (`|c| ≤ 1`, rotation coefficients) and spring entries, each summation order rounding to
+//! ~`n_terms ε max|A|`; with `ε = 2.2e-16`, `1e-14 ×` the largest entry of the matrix bounds
+//! the difference of two summation orders with margin.
+
+// Index loops over small fixed ranges read better here.
+#![allow(clippy::needless_range_loop)]
+
+use std::time::Instant;
+
+use faer::Mat;
+
+use super::full::{FullAttachment, FullBody};
+use super::machine::*;
+use super::reduced::{reduced_block, Attachment};
+use crate::fe::assembly::AssemblyParams;
+use crate::fe::Material;
+use crate::joint::{rotate_stiffness, Mat6};
+use crate::kinematics::transform::rot_axis_angle;
+use crate::kinematics::{Mat3, Pose, Vec3};
+use crate::mesh::primitive::{box_mesh, BoxParams};
+use crate::mesh::{Mesh, SurfaceGroup, TetKind};
+use crate::reduce::{reduce, JunctionSpec, ReduceParams};
+use crate::SparseMat;
+
+const A: f64 = 0.1; // body length along x (m)
+
+fn rot(axis: Vec3, angle: f64) -> Mat3 {
+    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+    rot_axis_angle(axis.map(|x| x / n), angle).expect("unit axis")
+}
+
+/// `blockdiag(Q diag(kt) Qᵀ, Q diag(kr) Qᵀ)`.
+fn spring(q: &Mat3, kt: [f64; 3], kr: [f64; 3]) -> Mat6 {
+    let mut k = [[0.0; 6]; 6];
+    for a in 0..3 {
+        k[a][a] = kt[a];
+        k[a + 3][a + 3] = kr[a];
+    }
+    rotate_stiffness(&k, q).expect("rotation")
+}
+
+fn site(body: usize, attachment: usize) -> Site {
+    Site { body, attachment }
+}
+
+/// TET10 box `[0, A] × [0, A/2] × [0, A/2]` with `div` cells and a `pad` group: the facets of
+/// `ymax` whose centroid lies in the middle 40 % in x (disjoint from `xmin`, `xmax`).
+fn bar(div: [usize; 3]) -> Mesh {
+    let mut mesh = box_mesh(&BoxParams {
+        size: [A, A / 2.0, A / 2.0],
+        origin: [0.0; 3],
+        divisions: div,
+        kind: TetKind::Tet10,
+    })
+    .expect("valid box");
+    let g = mesh.groups["ymax"].clone();
+    let mut facets = Vec::new();
+    for f in 0..g.n_facets() {
+        let conn = g.facet(f);
+        let xc: f64 = conn.iter().map(|&a| mesh.nodes[a][0]).sum::<f64>() / conn.len() as f64;
+        if xc > 0.3 * A && xc < 0.7 * A {
+            facets.extend_from_slice(conn);
+        }
+    }
+    mesh.groups.insert("pad".into(), SurfaceGroup::new("pad", g.kind, facets));
+    mesh
+}
+
+fn face(x: f64) -> Vec3 {
+    [x, A / 4.0, A / 4.0]
+}
+
+fn pad_point() -> Vec3 {
+    [A / 2.0, A / 2.0, A / 4.0]
+}
+
+/// Full block of a bar with attachments xmin, xmax, pad (at the face centres).
+fn full_bar(body: &FullBody, name: &str) -> BodyBlock {
+    let att =
+        |group: &str, point: Vec3| FullAttachment { group: group.into(), point, sliding: None };
+    let mut b = body
+        .block(&[att("xmin", face(0.0)), att("xmax", face(A)), att("pad", pad_point())])
+        .expect("full block");
+    b.name = name.into();
+    b
+}
+
+/// A chain of `n` bars, body `i + 1` turned about the joint point at `i`'s xmax centre:
+/// ground —rigid— 0 —spring— 1 —rigid— 2 —spring— 3 … , the last body's xmax on a spring to
+/// the ground, and every odd body's pad on a spring to the ground.
+fn chain(n: usize) -> (Vec<Pose>, Vec<Connection>) {
+    let mut poses = vec![Pose::new(rot([1.0, 2.0, 0.5], 0.7), [0.3, -0.2, 0.1])];
+    for i in 1..n {
+        let turn = Pose::translation(face(A))
+            .compose(&Pose::new(rot([0.2, -1.0, 0.4 + i as f64], 0.4), [0.0; 3]))
+            .compose(&Pose::translation(face(0.0).map(|x| -x)));
+        poses.push(poses[i - 1].compose(&turn));
+    }
+    let mut c = vec![Connection::Rigid { name: "g".into(), a: None, b: Some(site(0, 0)) }];
+    for i in 0..n - 1 {
+        let (a, b) = (Some(site(i, 1)), Some(site(i + 1, 0)));
+        let name = format!("j{i}");
+        c.push(if i % 2 == 0 {
+            let k = spring(&rot([1.0, 0.0, i as f64], 0.3), [2e8, 3e8, 5e8], [2e6, 3e6, 1e6]);
+            Connection::Spring { name, a, b, k }
+        } else {
+            Connection::Rigid { name, a, b }
+        });
+    }
+    let k = spring(&rot([0.0, 1.0, 2.0], -0.8), [1e8, 4e8, 2e8], [1e6, 2e6, 4e6]);
+    c.push(Connection::Spring { name: "end".into(), a: Some(site(n - 1, 1)), b: None, k });
+    for i in (1..n).step_by(2) {
+        let k = spring(&rot([3.0, 1.0, 0.0], 1.1), [5e7, 6e7, 7e7], [3e5, 2e5, 1e5]);
+        c.push(Connection::Spring { name: format!("pad{i}"), a: Some(site(i, 2)), b: None, k });
+    }
+    (poses, c)
+}
+
+fn refs(v: &[BodyBlock]) -> Vec<&BodyBlock> {
+    v.iter().collect()
+}
+
+fn to_dense(a: &SparseMat) -> Mat<f64> {
+    let mut d = Mat::<f64>::zeros(a.nrows(), a.ncols());
+    for j in 0..a.ncols() {
+        let rows = a.symbolic().row_idx_of_col_raw(j);
+        for (&i, &v) in rows.iter().zip(a.val_of_col(j)) {
+            d[(i, j)] += v;
+        }
+    }
+    d
+}
+
+/// Every entry of the dense matrix, stored (zeros included) in a sparse one.
+fn to_sparse_all(a: &Mat<f64>) -> SparseMat {
+    let t: Vec<_> = (0..a.ncols())
+        .flat_map(|j| (0..a.nrows()).map(move |i| faer::sparse::Triplet::new(i, j, a[(i, j)])))
+        .collect();
+    SparseMat::try_new_from_triplets(a.nrows(), a.ncols(), &t).expect("triplets")
+}
+
+fn densified(b: &BodyBlock) -> BodyBlock {
+    let d = |m: &BlockMatrix| match m {
+        BlockMatrix::Dense(m) => BlockMatrix::Dense(m.clone()),
+        BlockMatrix::Sparse(s) => BlockMatrix::Dense(to_dense(s)),
+    };
+    BodyBlock { k: d(&b.k), m: d(&b.m), ..b.clone() }
+}
+
+fn sparsified(b: &BodyBlock) -> BodyBlock {
+    let s = |m: &BlockMatrix| match m {
+        BlockMatrix::Dense(m) => BlockMatrix::Sparse(to_sparse_all(m)),
+        BlockMatrix::Sparse(s) => BlockMatrix::Sparse(s.clone()),
+    };
+    BodyBlock { k: s(&b.k), m: s(&b.m), ..b.clone() }
+}
+
+fn dense_of(m: &MachineMatrix) -> &Mat<f64> {
+    match m {
+        MachineMatrix::Dense(d) => d,
+        MachineMatrix::Sparse(_) => panic!("dense expected"),
+    }
+}
+
+fn sparse_of(m: &MachineMatrix) -> &SparseMat {
+    match m {
+        MachineMatrix::Sparse(s) => s,
+        MachineMatrix::Dense(_) => panic!("sparse expected"),
+    }
+}
+
+/// `max |S − D| ≤ 1e-14 max |D|` (see the module docs), and `S` non-trivial.
+fn assert_equal(s: &SparseMat, d: &Mat<f64>, what: &str) {
+    let sd = to_dense(s);
+    let scale = d.norm_max();
+    assert!(scale > 0.0, "{what}: zero matrix");
+    let diff = (&sd - d).norm_max();
+    assert!(diff <= 1e-14 * scale, "{what}: max difference {diff:e} vs scale {scale:e}");
+}
+
+/// A reduced (dense) 3×1×1 bar with attachments xmin, xmax and pad, as the full bars.
+fn reduced_bar(name: &str) -> BodyBlock {
+    let mesh = bar([3, 1, 1]);
+    let junctions = [
+        JunctionSpec::condensed("xmin"),
+        JunctionSpec::condensed("xmax"),
+        JunctionSpec::condensed("pad"),
+    ];
+    let rc = reduce(
+        &mesh,
+        &Material::default(),
+        &junctions,
+        &ReduceParams { modes: 4, ..Default::default() },
+    )
+    .expect("reduction");
+    reduced_block(
+        &rc,
+        name,
+        &[
+            Attachment { junction: 0, point: face(0.0) },
+            Attachment { junction: 1, point: face(A) },
+            Attachment { junction: 2, point: pad_point() },
+        ],
+    )
+    .expect("reduced block")
+}
+
+/// The small test machine: full, reduced, full, reduced bars (sparse, dense, sparse, dense).
+fn mixed_blocks() -> Vec<BodyBlock> {
+    let full = FullBody::new(&bar([3, 1, 1]), &Material::default(), "bar", &Default::default())
+        .expect("full body");
+    vec![full_bar(&full, "F0"), reduced_bar("R1"), full_bar(&full, "F2"), reduced_bar("R3")]
+}
+
+// ---- error cases ---------------------------------------------------------------------------
+
+/// Sparse blocks go through the same checks as dense ones.
+#[test]
+fn sparse_block_errors() {
+    let blocks = mixed_blocks();
+    let (poses, conns) = chain(4);
+    let mut bad = blocks.clone();
+    let n = bad[0].k.dim();
+    bad[0].m = BlockMatrix::Sparse(to_sparse_all(&Mat::zeros(n - 1, n - 1)));
+    let bodies: Vec<&BodyBlock> = bad.iter().collect();
+    let r = assemble(&bodies, &poses, &conns);
+    assert!(matches!(r, Err(SynthesisError::InvalidInput { .. })), "{r:?}");
+    let bodies: Vec<&BodyBlock> = blocks.iter().collect();
+    let r = assemble(&bodies, &poses[..3], &conns);
+    assert!(matches!(r, Err(SynthesisError::PoseCount { bodies: 4, poses: 3 })), "{r:?}");
+}
+
+// ---- invariants ----------------------------------------------------------------------------
+
+/// The same machine from dense blocks (dense path), from sparse blocks (every entry of the
+/// reduced blocks stored, zeros included) and from the mixed blocks: identical DOF maps,
+/// and the sparse `K`, `M` equal the dense ones entry by entry (module docs: 1e-14 relative).
+/// Rotated bodies, rigid connections between bodies, a rigidly grounded site, springs between
+/// bodies and to the ground.
+#[test]
+fn sparse_equals_dense() {
+    let blocks = mixed_blocks();
+    let (poses, conns) = chain(4);
+    let dense: Vec<BodyBlock> = blocks.iter().map(densified).collect();
+    let sparse: Vec<BodyBlock> = blocks.iter().map(sparsified).collect();
+    let md = assemble(&refs(&dense), &poses, &conns).expect("dense machine");
+    let (kd, mdm) = (dense_of(&md.k), dense_of(&md.m));
+    for (what, v) in [("sparse", &sparse), ("mixed", &blocks)] {
+        let ms = assemble(&refs(v), &poses, &conns).expect("sparse machine");
+        assert_eq!(ms.n_dof, md.n_dof);
+        assert_eq!(ms.dof_map, md.dof_map);
+        let (ks, mss) = (sparse_of(&ms.k), sparse_of(&ms.m));
+        // one pattern for K and M
+        assert_eq!(ks.symbolic().col_ptr(), mss.symbolic().col_ptr());
+        assert_eq!(ks.symbolic().row_idx(), mss.symbolic().row_idx());
+        assert_equal(ks, kd, &format!("{what} K"));
+        assert_equal(mss, mdm, &format!("{what} M"));
+    }
+    // the grounded site is fixed, the rigid joints merged
+    assert!(md.site_dofs(site(0, 0)).unwrap().iter().all(|d| d.is_none()));
+    assert_eq!(md.site_dofs(site(1, 1)).unwrap(), md.site_dofs(site(2, 0)).unwrap());
+}
+
+/// The compressed-column assembly reproduces the former triplet assembly: the same pattern
+/// (sorted rows, explicit zeros of the union pattern included) and values (module docs).
+#[test]
+fn sparse_equals_triplets() {
+    let blocks = mixed_blocks();
+    let (poses, conns) = chain(4);
+    let bodies: Vec<&BodyBlock> = blocks.iter().collect();
+    let m = assemble(&bodies, &poses, &conns).expect("machine");
+    let sets: Vec<Vec<[usize; 6]>> = m.rotated.clone();
+    let (kt, mt) = triplet_reference(&bodies, &poses, &sets, &m, &conns);
+    for (new, old, what) in [(sparse_of(&m.k), &kt, "K"), (sparse_of(&m.m), &mt, "M")] {
+        assert_eq!(new.symbolic().col_ptr(), old.symbolic().col_ptr(), "{what} col_ptr");
+        assert_eq!(new.symbolic().row_idx(), old.symbolic().row_idx(), "{what} row_idx");
+        assert_equal(new, &to_dense(old), what);
+    }
+}
+
+/// The springs of `assemble` in global numbering (the same loop), then the former assembly.
+fn triplet_reference(
+    bodies: &[&BodyBlock],
+    poses: &[Pose],
+    sets: &[Vec<[usize; 6]>],
+    m: &Machine,
+    conns: &[Connection],
+) -> (SparseMat, SparseMat) {
+    let mut springs = Vec::new();
+    for c in conns {
+        if let Connection::Spring { a, b, k, .. } = c {
+            let da = a.map(|s| m.site_dofs(s).unwrap());
+            let db = b.map(|s| m.site_dofs(s).unwrap());
+            for i in 0..6 {
+                for j in 0..6 {
+                    if k[i][j] == 0.0 {
+                        continue;
+                    }
+                    for (x, y, sgn) in
+                        [(&da, &da, 1.0), (&db, &db, 1.0), (&da, &db, -1.0), (&db, &da, -1.0)]
+                    {
+                        if let (Some(x), Some(y)) = (x, y) {
+                            if let (Some(gi), Some(gj)) = (x[i], y[j]) {
+                                springs.push((gi, gj, sgn * k[i][j]));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assemble_sparse_triplets(bodies, poses, sets, &m.dof_map, m.n_dof, &springs).expect("triplets")
+}
+
+// ---- measurement ---------------------------------------------------------------------------
+
+/// Three full TET10 bars of 28,611 DOFs each (16 × 8 × 8 cells), three attachments each (two
+/// 867-DOF end faces and a pad on ymax), chained as in [`chain`]: the compressed-column
+/// assembly against the former triplet one. Run with `--ignored --nocapture`.
+#[test]
+#[ignore]
+fn timing_sparse_assembly_86k_dofs() {
+    let t0 = Instant::now();
+    let full =
+        FullBody::new(&bar([16, 8, 8]), &Material::default(), "bar", &AssemblyParams::default())
+            .expect("full body");
+    let blocks: Vec<BodyBlock> = (0..3).map(|i| full_bar(&full, &format!("F{i}"))).collect();
+    let nnz_block = match &blocks[0].k {
+        BlockMatrix::Sparse(s) => s.compute_nnz(),
+        BlockMatrix::Dense(_) => 0,
+    };
+    eprintln!(
+        "setup {:.2} s: block {} DOFs, {} stored entries",
+        t0.elapsed().as_secs_f64(),
+        blocks[0].k.dim(),
+        nnz_block
+    );
+    let (poses, conns) = chain(3);
+    let bodies: Vec<&BodyBlock> = blocks.iter().collect();
+    let reps = 3;
+    let mut t_new = f64::INFINITY;
+    let mut machine = None;
+    for _ in 0..reps {
+        let t = Instant::now();
+        let m = assemble(&bodies, &poses, &conns).expect("machine");
+        t_new = t_new.min(t.elapsed().as_secs_f64());
+        machine = Some(m);
+    }
+    let m = machine.expect("assembled");
+    let t = Instant::now();
+    let (kt, mt) = triplet_reference(&bodies, &poses, &m.rotated, &m, &conns);
+    let t_old = t.elapsed().as_secs_f64();
+    let (k, mm) = (sparse_of(&m.k), sparse_of(&m.m));
+    assert_eq!(k.symbolic().col_ptr(), kt.symbolic().col_ptr());
+    assert_eq!(k.symbolic().row_idx(), kt.symbolic().row_idx());
+    for (a, b) in [(k, &kt), (mm, &mt)] {
+        let scale = b.val().iter().fold(0.0f64, |s, x| s.max(x.abs()));
+        let diff = a.val().iter().zip(b.val()).fold(0.0f64, |s, (x, y)| s.max((x - y).abs()));
+        assert!(diff <= 1e-14 * scale, "{diff:e} vs {scale:e}");
+    }
+    eprintln!(
+        "machine {} DOFs, {} stored entries: compressed-column assembly {:.3} s (best of {reps}, \
+         whole `assemble`), triplets {:.3} s (assemble_sparse alone)",
+        m.n_dof,
+        k.compute_nnz(),
+        t_new,
+        t_old
+    );
+}
