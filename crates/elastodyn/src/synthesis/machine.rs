@@ -765,12 +765,18 @@ pub fn assemble(
 /// `dof_map` entry with coefficient 1, or for a DOF of a rotated set (half `h`, position `p`)
 /// the three DOFs of that half with `R[a][p]`; fixed DOFs have none. Global column `g_j`
 /// gathers the local columns `j` that have `g_j` among their images (the inverse map,
-/// built by counting), scatters each stored entry `(i, j)` of `K_b` and `M_b` to the images of
-/// `i` in dense accumulators with a marker (one set per rayon task), adds the springs of the
-/// column, and sorts the touched rows. The pattern is exactly that of summing one triplet per
-/// stored entry and image pair (a dense block stores its nonzero entries; zero coefficients of
-/// `R` still give pattern entries), so the result equals the triplet assembly up to the order
-/// of the sums.
+/// built by counting) and scatters each stored entry `(i, j)` of `K_b` and `M_b` (one
+/// traversal when they share a pattern, as full parts do) to the images of `i`, then adds the
+/// springs of the column. Two passes over the columns, parallel over column ranges (rayon): the
+/// first counts each column's distinct rows with a marker array, giving the column pointers;
+/// the second accumulates the values in dense per-task accumulators and writes the sorted rows
+/// and both values straight into the final arrays (no triplets, no intermediate copies).
+///
+/// The pattern is exactly that of summing one triplet per stored entry and image pair (a dense
+/// block stores its nonzero entries; zero coefficients of `R` still give pattern entries), so
+/// the result equals the triplet assembly up to the order of the sums (`tests_sparse.rs`).
+/// On three 28,611-DOF TET10 bars (17.0 M stored entries) it takes ~0.5 s against ~5–8 s for
+/// the triplets, on the shared 2-core machine under load.
 fn assemble_sparse(
     bodies: &[&BodyBlock],
     poses: &[Pose],
@@ -819,56 +825,146 @@ fn assemble_sparse(
         spr[fill[j]] = (i, v);
         fill[j] += 1;
     }
+    // Per body: do K and M share one stored pattern (full parts)? Then one traversal serves both.
+    let shared: Vec<bool> = bodies
+        .iter()
+        .map(|body| match (&body.k, &body.m) {
+            (BlockMatrix::Sparse(k), BlockMatrix::Sparse(m)) => {
+                k.symbolic().col_ptr() == m.symbolic().col_ptr()
+                    && k.symbolic().row_idx() == m.symbolic().row_idx()
+            }
+            _ => false,
+        })
+        .collect();
+    let gather = Gather {
+        bodies,
+        images: &images,
+        shared: &shared,
+        src_ptr: &src_ptr,
+        sources: &sources,
+        spr_ptr: &spr_ptr,
+        spr: &spr,
+    };
     // column ranges for the tasks (many small ones: junction columns are much denser)
     let n_tasks = (16 * rayon::current_num_threads()).clamp(1, n_dof.max(1));
     let ranges: Vec<(usize, usize)> =
         (0..n_tasks).map(|t| (t * n_dof / n_tasks, (t + 1) * n_dof / n_tasks)).collect();
-    let chunks: Vec<Chunk> = ranges
-        .into_par_iter()
+    // pass 1: the number of distinct rows of every column
+    let counts: Vec<Vec<usize>> = ranges
+        .par_iter()
         .map_init(
-            || Accumulator::new(n_dof),
-            |acc, (c0, c1)| {
-                let mut out = Chunk { counts: Vec::with_capacity(c1 - c0), ..Default::default() };
-                for gj in c0..c1 {
-                    acc.rows.clear();
-                    for &(b, j, cj) in &sources[src_ptr[gj]..src_ptr[gj + 1]] {
-                        let img = &images[b];
-                        for_each_in_col(&bodies[b].k, j, |i, v| {
-                            img.for_each(i, |gi, ci| acc.add::<false>(gi, gj, ci * v * cj))
+            || vec![usize::MAX; n_dof],
+            |mark, &(c0, c1)| {
+                (c0..c1)
+                    .map(|gj| {
+                        let mut n = 0usize;
+                        gather.column(gj, |gi, _, _| {
+                            if mark[gi] != gj {
+                                mark[gi] = gj;
+                                n += 1;
+                            }
                         });
-                        for_each_in_col(&bodies[b].m, j, |i, v| {
-                            img.for_each(i, |gi, ci| acc.add::<true>(gi, gj, ci * v * cj))
-                        });
-                    }
-                    for &(gi, v) in &spr[spr_ptr[gj]..spr_ptr[gj + 1]] {
-                        acc.add::<false>(gi, gj, v);
-                    }
-                    acc.rows.sort_unstable();
-                    out.counts.push(acc.rows.len());
-                    out.rows.extend_from_slice(&acc.rows);
-                    out.k.extend(acc.rows.iter().map(|&g| acc.k[g]));
-                    out.m.extend(acc.rows.iter().map(|&g| acc.m[g]));
-                }
-                out
+                        n
+                    })
+                    .collect()
             },
         )
         .collect();
-    // concatenate, freeing each chunk once copied
-    let nnz: usize = chunks.iter().map(|c| c.rows.len()).sum();
     let mut col_ptr = Vec::with_capacity(n_dof + 1);
     col_ptr.push(0usize);
-    let (mut rows, mut kv, mut mv) =
-        (Vec::with_capacity(nnz), Vec::with_capacity(nnz), Vec::with_capacity(nnz));
-    for c in chunks {
-        for n in c.counts {
-            col_ptr.push(col_ptr.last().copied().unwrap_or(0) + n);
-        }
-        rows.extend_from_slice(&c.rows);
-        kv.extend_from_slice(&c.k);
-        mv.extend_from_slice(&c.m);
+    for n in counts.iter().flatten() {
+        col_ptr.push(col_ptr[col_ptr.len() - 1] + n);
     }
-    let sym = faer::sparse::SymbolicSparseColMat::new_checked(n_dof, n_dof, col_ptr, None, rows);
-    Ok((SparseMat::new(sym.clone(), kv), SparseMat::new(sym, mv)))
+    drop(counts);
+    let nnz = col_ptr[n_dof];
+    // pass 2: values and sorted rows, written in place (each task its own slices)
+    let (mut rows_k, mut rows_m) = (vec![0usize; nnz], vec![0usize; nnz]);
+    let (mut kv, mut mv) = (vec![0.0f64; nnz], vec![0.0f64; nnz]);
+    let mut tasks = Vec::with_capacity(n_tasks);
+    {
+        let (mut rk, mut rm, mut k, mut m) =
+            (&mut rows_k[..], &mut rows_m[..], &mut kv[..], &mut mv[..]);
+        for &(c0, c1) in &ranges {
+            let len = col_ptr[c1] - col_ptr[c0];
+            let (a, rk2) = std::mem::take(&mut rk).split_at_mut(len);
+            let (b, rm2) = std::mem::take(&mut rm).split_at_mut(len);
+            let (c, k2) = std::mem::take(&mut k).split_at_mut(len);
+            let (d, m2) = std::mem::take(&mut m).split_at_mut(len);
+            (rk, rm, k, m) = (rk2, rm2, k2, m2);
+            tasks.push((c0, c1, a, b, c, d));
+        }
+    }
+    tasks.into_par_iter().for_each_init(
+        || Accumulator::new(n_dof),
+        |acc, (c0, c1, rk, rm, k, m)| {
+            let base = col_ptr[c0];
+            for gj in c0..c1 {
+                acc.rows.clear();
+                gather.column(gj, |gi, wk, wm| acc.add(gi, gj, wk, wm));
+                if !acc.rows.is_sorted() {
+                    acc.rows.sort_unstable();
+                }
+                let (p0, p1) = (col_ptr[gj] - base, col_ptr[gj + 1] - base);
+                rk[p0..p1].copy_from_slice(&acc.rows);
+                rm[p0..p1].copy_from_slice(&acc.rows);
+                for (p, &g) in (p0..p1).zip(&acc.rows) {
+                    k[p] = acc.k[g];
+                    m[p] = acc.m[g];
+                }
+            }
+        },
+    );
+    let sym = |rows| {
+        faer::sparse::SymbolicSparseColMat::new_checked(n_dof, n_dof, col_ptr.clone(), None, rows)
+    };
+    Ok((SparseMat::new(sym(rows_k), kv), SparseMat::new(sym(rows_m), mv)))
+}
+
+/// What global columns gather (see [`assemble_sparse`]).
+struct Gather<'a> {
+    bodies: &'a [&'a BodyBlock],
+    images: &'a [Images],
+    /// Per body: `K` and `M` share one stored pattern (one traversal serves both).
+    shared: &'a [bool],
+    /// Sources `(body, local column, coefficient)` of global column `g`:
+    /// `sources[src_ptr[g]..src_ptr[g + 1]]`.
+    src_ptr: &'a [usize],
+    sources: &'a [(usize, usize, f64)],
+    /// Spring entries `(row, value)` of global column `g`: `spr[spr_ptr[g]..spr_ptr[g + 1]]`.
+    spr_ptr: &'a [usize],
+    spr: &'a [(usize, f64)],
+}
+
+impl Gather<'_> {
+    /// Calls `f(g_i, w_k, w_m)` for every contribution to global column `gj`.
+    #[inline(always)]
+    fn column(&self, gj: usize, mut f: impl FnMut(usize, f64, f64)) {
+        for &(b, j, cj) in &self.sources[self.src_ptr[gj]..self.src_ptr[gj + 1]] {
+            let img = &self.images[b];
+            match (&self.bodies[b].k, &self.bodies[b].m) {
+                (BlockMatrix::Sparse(k), BlockMatrix::Sparse(m)) if self.shared[b] => {
+                    let rows = k.symbolic().row_idx_of_col_raw(j);
+                    for ((&i, &vk), &vm) in rows.iter().zip(k.val_of_col(j)).zip(m.val_of_col(j)) {
+                        let (vk, vm) = (vk * cj, vm * cj);
+                        img.for_each(i, |gi, ci| f(gi, ci * vk, ci * vm));
+                    }
+                }
+                (k, m) => {
+                    for_each_in_col(k, j, |i, v| {
+                        let v = v * cj;
+                        img.for_each(i, |gi, ci| f(gi, ci * v, 0.0))
+                    });
+                    for_each_in_col(m, j, |i, v| {
+                        let v = v * cj;
+                        img.for_each(i, |gi, ci| f(gi, 0.0, ci * v))
+                    });
+                }
+            }
+        }
+        for &(gi, v) in &self.spr[self.spr_ptr[gj]..self.spr_ptr[gj + 1]] {
+            f(gi, v, 0.0);
+        }
+    }
 }
 
 /// Flag of [`Images::direct`]: the DOF is rotated, the low bits index [`Images::rotated`].
@@ -914,10 +1010,9 @@ impl Images {
     #[inline(always)]
     fn for_each(&self, i: usize, mut f: impl FnMut(usize, f64)) {
         let d = self.direct[i];
-        if d == usize::MAX {
-        } else if d & ROTATED == 0 {
+        if d & ROTATED == 0 {
             f(d, 1.0);
-        } else {
+        } else if d != usize::MAX {
             let (img, cnt) = &self.rotated[d & !ROTATED];
             for &(g, c) in &img[..*cnt] {
                 f(g, c);
@@ -965,30 +1060,18 @@ impl Accumulator {
         }
     }
 
-    /// Adds `w` at row `g` of column `col`, to `M` if `MASS`, else to `K`.
+    /// Adds `wk` to `K` and `wm` to `M` at row `g` of column `col`.
     #[inline(always)]
-    fn add<const MASS: bool>(&mut self, g: usize, col: usize, w: f64) {
+    fn add(&mut self, g: usize, col: usize, wk: f64, wm: f64) {
         if self.mark[g] != col {
             self.mark[g] = col;
             self.k[g] = 0.0;
             self.m[g] = 0.0;
             self.rows.push(g);
         }
-        if MASS {
-            self.m[g] += w;
-        } else {
-            self.k[g] += w;
-        }
+        self.k[g] += wk;
+        self.m[g] += wm;
     }
-}
-
-/// One task's columns: entries per column, rows, `K` and `M` values.
-#[derive(Default)]
-struct Chunk {
-    counts: Vec<usize>,
-    rows: Vec<usize>,
-    k: Vec<f64>,
-    m: Vec<f64>,
 }
 
 #[cfg(test)]

@@ -321,6 +321,20 @@ fn triplet_reference(
 
 // ---- measurement ---------------------------------------------------------------------------
 
+/// Resident set size now and its peak (`VmRSS`, `VmHWM` of `/proc/self/status`, MB; 0 where
+/// unavailable).
+fn rss_mb() -> (f64, f64) {
+    let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let get = |key: &str| {
+        s.lines()
+            .find(|l| l.starts_with(key))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse::<f64>().ok())
+            .map_or(0.0, |kb| kb / 1024.0)
+    };
+    (get("VmRSS:"), get("VmHWM:"))
+}
+
 /// Three full TET10 bars of 28,611 DOFs each (16 × 8 × 8 cells), three attachments each (two
 /// 867-DOF end faces and a pad on ymax), chained as in [`chain`]: the compressed-column
 /// assembly against the former triplet one. Run with `--ignored --nocapture`.
@@ -344,19 +358,23 @@ fn timing_sparse_assembly_86k_dofs() {
     );
     let (poses, conns) = chain(3);
     let bodies: Vec<&BodyBlock> = blocks.iter().collect();
+    let before = rss_mb();
     let reps = 3;
     let mut t_new = f64::INFINITY;
     let mut machine = None;
     for _ in 0..reps {
+        drop(machine.take()); // one machine alive at a time, for the peak memory
         let t = Instant::now();
         let m = assemble(&bodies, &poses, &conns).expect("machine");
         t_new = t_new.min(t.elapsed().as_secs_f64());
         machine = Some(m);
     }
     let m = machine.expect("assembled");
+    let after_new = rss_mb();
     let t = Instant::now();
     let (kt, mt) = triplet_reference(&bodies, &poses, &m.rotated, &m, &conns);
     let t_old = t.elapsed().as_secs_f64();
+    let after_old = rss_mb();
     let (k, mm) = (sparse_of(&m.k), sparse_of(&m.m));
     assert_eq!(k.symbolic().col_ptr(), kt.symbolic().col_ptr());
     assert_eq!(k.symbolic().row_idx(), kt.symbolic().row_idx());
@@ -372,5 +390,10 @@ fn timing_sparse_assembly_86k_dofs() {
         k.compute_nnz(),
         t_new,
         t_old
+    );
+    eprintln!(
+        "RSS (MB) before {:.0}, after the new assembly {:.0} (peak {:.0}), after the triplets \
+         {:.0} (peak {:.0})",
+        before.0, after_new.0, after_new.1, after_old.0, after_old.1
     );
 }
