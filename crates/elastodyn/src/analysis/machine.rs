@@ -263,8 +263,7 @@ impl MachineModel {
             }
             KinematicsSolver::General => None,
         };
-        let cache_dir =
-            params.cache_dir.clone().unwrap_or_else(|| PathBuf::from(".elastodyn-cache"));
+        let cache_dir = params.cache_dir.clone().unwrap_or_else(|| PathBuf::from(".elastodyn-cache"));
         std::fs::create_dir_all(&cache_dir)
             .map_err(|source| MachineError::CacheDir { path: cache_dir.clone(), source })?;
         // Meshes (shared between bodies using the same file).
@@ -315,26 +314,25 @@ impl MachineModel {
         let mut plans: Vec<Vec<Plan>> = vec![Vec::new(); nb];
         let mut sites = Vec::with_capacity(model.joints.len());
         for j in &model.joints {
-            let mut side =
-                |body: Option<usize>, junction: Option<usize>, s: Side| -> Option<Site> {
-                    let b = body?;
-                    let junction = junction?;
-                    let place = if j.sliding == Some(s) {
-                        let other = match s {
-                            Side::A => j.b,
-                            Side::B => j.a,
-                        };
-                        let point = match other {
-                            Some(o) => model.bodies[o].home.inverse_point(j.point),
-                            None => j.point,
-                        };
-                        Place::Under { other, point }
-                    } else {
-                        Place::Fixed(model.bodies[b].home.inverse_point(j.point))
+            let mut side = |body: Option<usize>, junction: Option<usize>, s: Side| -> Option<Site> {
+                let b = body?;
+                let junction = junction?;
+                let place = if j.sliding == Some(s) {
+                    let other = match s {
+                        Side::A => j.b,
+                        Side::B => j.a,
                     };
-                    plans[b].push(Plan { junction, place });
-                    Some(Site { body: b, attachment: plans[b].len() - 1 })
+                    let point = match other {
+                        Some(o) => model.bodies[o].home.inverse_point(j.point),
+                        None => j.point,
+                    };
+                    Place::Under { other, point }
+                } else {
+                    Place::Fixed(model.bodies[b].home.inverse_point(j.point))
                 };
+                plans[b].push(Plan { junction, place });
+                Some(Site { body: b, attachment: plans[b].len() - 1 })
+            };
             let a = side(j.a, j.junction_a, Side::A);
             let b = side(j.b, j.junction_b, Side::B);
             sites.push((a, b));
@@ -466,9 +464,7 @@ impl MachineModel {
             let err = |source| MachineError::Joint { joint: j.name.clone(), source };
             let joint = j.joint.with_frames(&frames).map_err(err)?;
             out.push(match joint.stiffness(self.params.joint_model).map_err(err)? {
-                JointStiffness::Spring(k) => {
-                    Connection::Spring { name: j.name.clone(), a: *a, b: *b, k }
-                }
+                JointStiffness::Spring(k) => Connection::Spring { name: j.name.clone(), a: *a, b: *b, k },
                 JointStiffness::Rigid => Connection::Rigid { name: j.name.clone(), a: *a, b: *b },
             });
         }
@@ -531,10 +527,7 @@ impl MachineModel {
         let compliance = tool_compliance_with(&machine, &factor, self.tool)?;
         let t_static = t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
-        let mp = ModeParams {
-            count: self.params.modes.min(machine.n_dof),
-            ..self.params.mode_params.clone()
-        };
+        let mp = ModeParams { count: self.params.modes.min(machine.n_dof), ..self.params.mode_params.clone() };
         let modes = modes_with(&machine, Some(&factor), &mp)?;
         let t_modes = t0.elapsed().as_secs_f64();
         Ok(PoseResult {
@@ -628,11 +621,8 @@ impl MachineModel {
                 rigid[(6 + r, c)] = r_y[(o, c)];
             }
         }
-        let expand = if shapes {
-            Expansion::Dense(cond.expansion(&patch))
-        } else {
-            Expansion::Dense(Mat::zeros(0, 0))
-        };
+        let expand =
+            if shapes { Expansion::Dense(cond.expansion(&patch)) } else { Expansion::Dense(Mat::zeros(0, 0)) };
         let mut block = BodyBlock {
             name: name.clone(),
             k: BlockMatrix::Dense(patch.k),
@@ -680,11 +670,7 @@ impl MachineModel {
                         }
                         _ => None,
                     };
-                    FullAttachment {
-                        group: spec.name.clone(),
-                        point: self.place(b, p, poses),
-                        sliding,
-                    }
+                    FullAttachment { group: spec.name.clone(), point: self.place(b, p, poses), sliding }
                 })
                 .collect();
             let mut block = full[b].block(&attachments)?;
@@ -715,14 +701,11 @@ impl MachineModel {
             let x = result.machine.body_coordinates(b, &phi)?;
             let model = result.blocks[b].to_model(&x)?;
             let disp: Vec<[f64; 3]> = if full {
-                (0..mesh.n_nodes())
-                    .map(|a| [model[3 * a], model[3 * a + 1], model[3 * a + 2]])
-                    .collect()
+                (0..mesh.n_nodes()).map(|a| [model[3 * a], model[3 * a + 1], model[3 * a + 2]]).collect()
             } else {
-                self.reduced[b].recover(&model).map_err(|source| MachineError::Sliding {
-                    body: self.model.bodies[b].name.clone(),
-                    source,
-                })?
+                self.reduced[b]
+                    .recover(&model)
+                    .map_err(|source| MachineError::Sliding { body: self.model.bodies[b].name.clone(), source })?
             };
             let pose = &result.poses[b];
             let coords = mesh.nodes.iter().map(|&x| pose.apply_point(x)).collect();
@@ -747,7 +730,5 @@ fn add_masses(
 
 /// A file name from a body name.
 fn sanitize(name: &str) -> String {
-    name.chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
-        .collect()
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
 }
