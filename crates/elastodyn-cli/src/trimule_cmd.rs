@@ -94,6 +94,20 @@ pub fn subset(n: usize) -> Vec<[f64; 2]> {
     v
 }
 
+/// Joint coordinates and the seven quantities of one map pose, or why it failed.
+type PoseRow = std::result::Result<(Vec<f64>, [f64; 7]), String>;
+
+/// One pose of the map: kinematics, then the reduced machine.
+fn map_pose(
+    machine: &MachineModel,
+    target: [f64; 3],
+    dir: [f64; 3],
+) -> Result<(Vec<f64>, [f64; 7])> {
+    let poses = machine.solve_pose(target, dir, None)?;
+    let r = machine.evaluate(&poses, false)?;
+    Ok((r.joint_values.iter().map(|v| v.unwrap_or(f64::NAN)).collect(), quantities(&r)))
+}
+
 pub fn run(args: TrimuleArgs) -> Result<ExitCode> {
     let t_start = Instant::now();
     let model_path = args.model.clone().unwrap_or_else(default_model);
@@ -143,16 +157,10 @@ pub fn run(args: TrimuleArgs) -> Result<ExitCode> {
     );
     let failures = AtomicUsize::new(0);
     let t0 = Instant::now();
-    let rows: Vec<Result<(Vec<f64>, [f64; 7]), String>> = points
+    let rows: Vec<PoseRow> = points
         .par_iter()
         .map(|p| {
-            let target = [p[0] * 1e-3, p[1] * 1e-3, PLANE_Z];
-            let out = machine
-                .solve_pose(target, dir, None)
-                .and_then(|poses| machine.evaluate(&poses, false))
-                .map(|r| {
-                    (r.joint_values.iter().map(|v| v.unwrap_or(f64::NAN)).collect(), quantities(&r))
-                })
+            let out = map_pose(&machine, [p[0] * 1e-3, p[1] * 1e-3, PLANE_Z], dir)
                 .map_err(|e| format!("pose ({:.1}, {:.1}) mm: {e}", p[0], p[1]));
             if out.is_err() {
                 failures.fetch_add(1, Ordering::Relaxed);
@@ -175,7 +183,7 @@ pub fn run(args: TrimuleArgs) -> Result<ExitCode> {
         QUANTITIES.iter().zip(UNITS).map(|(q, u)| format!("{q}_{}", u.replace('/', "_per_"))),
     );
     let mut csv_rows = Vec::with_capacity(points.len());
-    let mut values: Vec<Vec<f64>> = vec![Vec::with_capacity(points.len()); 7];
+    let mut values: Vec<Vec<f64>> = (0..7).map(|_| Vec::with_capacity(points.len())).collect();
     for (p, r) in points.iter().zip(&rows) {
         let (jv, q) = match r {
             Ok((jv, q)) => (jv.clone(), *q),

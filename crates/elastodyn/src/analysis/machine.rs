@@ -220,6 +220,10 @@ pub struct PoseResult {
     pub blocks: Vec<BodyBlock>,
 }
 
+/// One body's part of a mode shape: posed node coordinates and nodal displacements (global
+/// frame, m).
+pub type BodyShape = (Vec<[f64; 3]>, Vec<[f64; 3]>);
+
 /// A machine model ready to be evaluated at any pose (module docs).
 pub struct MachineModel {
     /// The validated model.
@@ -715,7 +719,7 @@ impl MachineModel {
         result: &PoseResult,
         k: usize,
         full: bool,
-    ) -> Result<Vec<(Vec<[f64; 3]>, Vec<[f64; 3]>)>, MachineError> {
+    ) -> Result<Vec<BodyShape>, MachineError> {
         let n = result.machine.n_dof;
         if k >= result.modes.vectors.ncols() {
             return Err(MachineError::Unsupported(format!("mode {k} was not computed")));

@@ -11,3 +11,5 @@ pub mod reduced;
 mod tests;
 #[cfg(test)]
 mod tests_machine;
+#[cfg(test)]
+mod tests_sparse;
