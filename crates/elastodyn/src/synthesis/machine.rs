@@ -1583,13 +1583,13 @@ pub fn modes_with(
             return Ok(Modes { eigenvalues: values, frequencies_hz, relative_residuals, vectors });
         }
         (MachineMatrix::Sparse(k), MachineMatrix::Sparse(m)) => {
-            // Lanczos measures convergence in its own (shift-invert, M-norm) terms, in which a
-            // soft mode of a stiff machine looks converged earlier than in the true residual
-            // checked below; 1e-3 of the tolerance leaves that margin (measured on the
-            // TriMule's full model: 5.5e-6 true residual at Lanczos 1e-6, 1e-8 at 1e-9).
+            // Lanczos measures convergence in its own (shift-invert, M-norm) terms; the true
+            // residual checked below comes out a few times larger for soft modes of a stiff
+            // machine (TriMule full model: 5.5e-6 at Lanczos 1e-6), and Lanczos stalls near
+            // 2e-7 in its measure there, so it is asked for a tenth of the tolerance.
             let p = EigenParams {
                 count,
-                tolerance: (1e-2 * params.tolerance).max(1e-13),
+                tolerance: (0.1 * params.tolerance).max(1e-13),
                 ..params.eigen
             };
             let e = lowest_eigenpairs(k.as_ref(), m.as_ref(), &p)
