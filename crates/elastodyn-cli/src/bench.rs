@@ -26,6 +26,28 @@ pub enum Bench {
     Assembly(AssemblyArgs),
     /// Reduction time over problem size, for condensed and surface junctions.
     Reduce(ReduceBenchArgs),
+    /// One pose of a machine: the steps of a reduced evaluation, repeated, on one thread, and
+    /// the full reference once.
+    Pose(PoseBenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct PoseBenchArgs {
+    /// Model file (default: the repository's TriMule).
+    #[arg(long, value_name = "FILE")]
+    model: Option<std::path::PathBuf>,
+    /// Tool tip X,Y,Z (model units), direction +z.
+    #[arg(long, default_value = "0,-200,1125", value_name = "X,Y,Z", allow_hyphen_values = true)]
+    tool: String,
+    /// Repetitions of the reduced evaluation.
+    #[arg(long, default_value_t = 50)]
+    repeat: usize,
+    /// Lowest modes per pose.
+    #[arg(long, default_value_t = 10)]
+    modes: usize,
+    /// Also time the full FE reference once.
+    #[arg(long)]
+    full: bool,
 }
 
 #[derive(Args, Debug)]
@@ -58,7 +80,71 @@ pub fn run(bench: Bench) -> Result<ExitCode> {
     match bench {
         Bench::Assembly(args) => assembly(args),
         Bench::Reduce(args) => reduce_bench(args),
+        Bench::Pose(args) => pose_bench(args),
     }
+}
+
+/// Median of a sample.
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn pose_bench(args: PoseBenchArgs) -> Result<ExitCode> {
+    use elastodyn::analysis::machine::{MachineModel, MachineParams};
+    let model = args.model.unwrap_or_else(|| {
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../models/trimule/trimule.toml")
+    });
+    let machine =
+        MachineModel::from_file(&model, MachineParams { modes: args.modes, ..Default::default() })?;
+    let (p, d) = crate::pose_cmd::parse_tool(&args.tool, machine.model.units.scale())?;
+    // One thread: the per-pose figure of the issue is for one core.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let (kin, steps, n_dof) = pool.install(|| -> Result<_> {
+        let mut kin = Vec::new();
+        let mut steps: [Vec<f64>; 4] = Default::default();
+        let mut n_dof = 0;
+        for _ in 0..args.repeat.max(1) {
+            let t0 = std::time::Instant::now();
+            let poses = machine.solve_pose(p, d, None)?;
+            kin.push(t0.elapsed().as_secs_f64());
+            let r = machine.evaluate(&poses, false)?;
+            n_dof = r.n_dof;
+            for k in 0..4 {
+                steps[k].push(r.seconds[k]);
+            }
+        }
+        Ok((kin, steps, n_dof))
+    })?;
+    let mut kin = kin;
+    let mut steps = steps;
+    let names = ["sliding blocks + joints", "assemble", "factor + 6 load cases", "modes"];
+    println!(
+        "{}: reduced machine, {n_dof} DOFs, {} modes, median of {} on one thread:",
+        model.display(),
+        args.modes,
+        args.repeat
+    );
+    let k = median(&mut kin);
+    println!("  {:<26} {:>9.3} ms", "kinematics", 1e3 * k);
+    let mut total = k;
+    for (name, v) in names.iter().zip(steps.iter_mut()) {
+        let m = median(v);
+        total += m;
+        println!("  {:<26} {:>9.3} ms", name, 1e3 * m);
+    }
+    println!("  {:<26} {:>9.3} ms", "total", 1e3 * total);
+    if args.full {
+        let poses = machine.solve_pose(p, d, None)?;
+        let r = machine.evaluate_full(&poses)?;
+        let t: f64 = r.seconds.iter().sum();
+        println!(
+            "full FE reference, {} DOFs: blocks {:.2} s, assemble {:.2} s, factor + statics {:.2} s, modes {:.2} s, total {:.2} s; full / reduced = {:.0}",
+            r.n_dof, r.seconds[0], r.seconds[1], r.seconds[2], r.seconds[3], t, t / total
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Peak resident set size of this process in bytes (Linux `VmHWM`), if available.
