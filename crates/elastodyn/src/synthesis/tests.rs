@@ -55,13 +55,13 @@ fn condensed2() -> Vec<JunctionSpec> {
     vec![JunctionSpec::condensed("xmin"), JunctionSpec::condensed("xmax")]
 }
 
-fn rot(axis: Vec3, angle: f64) -> Mat3 {
+pub(crate) fn rot(axis: Vec3, angle: f64) -> Mat3 {
     let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
     rot_axis_angle(axis.map(|x| x / n), angle).expect("unit axis")
 }
 
 /// `blockdiag(Q diag(kt) Qᵀ, Q diag(kr) Qᵀ)`.
-fn spring(q: &Mat3, kt: [f64; 3], kr: [f64; 3]) -> Mat6 {
+pub(crate) fn spring(q: &Mat3, kt: [f64; 3], kr: [f64; 3]) -> Mat6 {
     let mut k = [[0.0; 6]; 6];
     for a in 0..3 {
         k[a][a] = kt[a];
@@ -70,7 +70,7 @@ fn spring(q: &Mat3, kt: [f64; 3], kr: [f64; 3]) -> Mat6 {
     rotate_stiffness(&k, q).expect("rotation")
 }
 
-fn site(body: usize, attachment: usize) -> Site {
+pub(crate) fn site(body: usize, attachment: usize) -> Site {
     Site { body, attachment }
 }
 

@@ -12,6 +12,7 @@
 // Index loops over small fixed ranges read better here.
 #![allow(clippy::needless_range_loop)]
 
+use super::tests::{rot, site, spring};
 use std::time::Instant;
 
 use faer::Mat;
@@ -21,34 +22,13 @@ use super::machine::*;
 use super::reduced::{reduced_block, Attachment};
 use crate::fe::assembly::AssemblyParams;
 use crate::fe::Material;
-use crate::joint::{rotate_stiffness, Mat6};
-use crate::kinematics::transform::rot_axis_angle;
-use crate::kinematics::{Mat3, Pose, Vec3};
+use crate::kinematics::{Pose, Vec3};
 use crate::mesh::primitive::{box_mesh, BoxParams};
 use crate::mesh::{Mesh, SurfaceGroup, TetKind};
 use crate::reduce::{reduce, JunctionSpec, ReduceParams};
 use crate::SparseMat;
 
 const A: f64 = 0.1; // body length along x (m)
-
-fn rot(axis: Vec3, angle: f64) -> Mat3 {
-    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-    rot_axis_angle(axis.map(|x| x / n), angle).expect("unit axis")
-}
-
-/// `blockdiag(Q diag(kt) Qᵀ, Q diag(kr) Qᵀ)`.
-fn spring(q: &Mat3, kt: [f64; 3], kr: [f64; 3]) -> Mat6 {
-    let mut k = [[0.0; 6]; 6];
-    for a in 0..3 {
-        k[a][a] = kt[a];
-        k[a + 3][a + 3] = kr[a];
-    }
-    rotate_stiffness(&k, q).expect("rotation")
-}
-
-fn site(body: usize, attachment: usize) -> Site {
-    Site { body, attachment }
-}
 
 /// TET10 box `[0, A] × [0, A/2] × [0, A/2]` with `div` cells and a `pad` group: the facets of
 /// `ymax` whose centroid lies in the middle 40 % in x (disjoint from `xmin`, `xmax`).
