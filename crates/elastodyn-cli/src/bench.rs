@@ -111,8 +111,8 @@ fn pose_bench(args: PoseBenchArgs) -> Result<ExitCode> {
             kin.push(t0.elapsed().as_secs_f64());
             let r = machine.evaluate(&poses, false)?;
             n_dof = r.n_dof;
-            for k in 0..4 {
-                steps[k].push(r.seconds[k]);
+            for (step, &t) in steps.iter_mut().zip(&r.seconds) {
+                step.push(t);
             }
         }
         Ok((kin, steps, n_dof))

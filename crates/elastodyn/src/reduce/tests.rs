@@ -578,6 +578,14 @@ fn icms_augmented_never_worse_than_cb_or_icms() {
     }
 }
 
+/// The sliding junction of the sliding tests: the beam's top face `ymax` along x, patch 0.3 m.
+fn top_strip(stroke: (f64, f64)) -> JunctionSpec {
+    JunctionSpec {
+        name: "ymax".into(),
+        kind: JunctionKind::Sliding { axis: [1.0, 0.0, 0.0], patch_length: 0.3, stroke },
+    }
+}
+
 // ---- sliding junction ----------------------------------------------------------------------
 
 /// A sliding junction keeps the strip's nodes, so the patch's virtual node at any position
@@ -587,14 +595,7 @@ fn icms_augmented_never_worse_than_cb_or_icms() {
 #[test]
 fn sliding_patch_matches_full_model() {
     let mesh = beam([8, 2, 2], [1.6, 0.2, 0.2], TetKind::Tet10);
-    let sliding = JunctionSpec {
-        name: "ymax".into(),
-        kind: JunctionKind::Sliding {
-            axis: [1.0, 0.0, 0.0],
-            patch_length: 0.3,
-            stroke: (0.5, 1.2),
-        },
-    };
+    let sliding = top_strip((0.5, 1.2));
     let red =
         reduce(&mesh, &steel(), &[JunctionSpec::surface("xmin"), sliding], &params(10)).unwrap();
     let strip = &red.junctions[1];
@@ -634,14 +635,7 @@ fn sliding_patch_matches_full_model() {
 #[test]
 fn sliding_condensation_exact_in_statics() {
     let mesh = beam([8, 2, 2], [1.6, 0.2, 0.2], TetKind::Tet10);
-    let sliding = JunctionSpec {
-        name: "ymax".into(),
-        kind: JunctionKind::Sliding {
-            axis: [1.0, 0.0, 0.0],
-            patch_length: 0.3,
-            stroke: (0.5, 1.2),
-        },
-    };
+    let sliding = top_strip((0.5, 1.2));
     let red =
         reduce(&mesh, &steel(), &[JunctionSpec::surface("xmin"), sliding], &params(10)).unwrap();
     let cond = sliding::SlidingCondensation::new(&red, 1, 20).unwrap();
@@ -731,14 +725,7 @@ fn sliding_by_stations_vs_strip_measured() {
     }
     let red = reduce(&mesh, &steel(), &specs, &params(10)).unwrap();
     let nb0 = red.junctions[0].n_boundary;
-    let strip = JunctionSpec {
-        name: "ymax".into(),
-        kind: JunctionKind::Sliding {
-            axis: [1.0, 0.0, 0.0],
-            patch_length: 0.3,
-            stroke: (0.5, 1.2),
-        },
-    };
+    let strip = top_strip((0.5, 1.2));
     let exact =
         reduce(&mesh, &steel(), &[JunctionSpec::surface("xmin"), strip], &params(10)).unwrap();
     eprintln!(
