@@ -69,6 +69,13 @@ pub struct SlidingCondensation {
     lambda: Vec<f64>,
     /// `Rᵀ Ψ`, `R = M_sy − M_ss G` (`n_y × r`).
     r_psi: Mat<f64>,
+    /// The strip DOFs are stored in the order of their nodes along the axis (so that a
+    /// patch's rows and columns of `F`, `W` are a compact range, read from cache rather than
+    /// scattered over `n_s²` entries): `perm[i]` is the stored position of strip DOF `i`
+    /// (`0..n_s`, the reduced model's order), `order[k]` the strip DOF stored at `k`. `f`,
+    /// `w` (rows and columns), `g`, `v`, `psi` (rows) are in the stored order.
+    perm: Vec<usize>,
+    order: Vec<usize>,
 }
 
 /// The condensed model of a component at one patch position: coordinates `z = [U; y]`, `U` the
@@ -160,20 +167,29 @@ impl SlidingCondensation {
             (Mat::<f64>::zeros(n_s, 0), Vec::new())
         };
         let r_psi = (&m_sy - &m_ss_g).transpose() * &psi;
+        let order = axial_order(g, n_s);
+        let mut perm = vec![0; n_s];
+        for (k, &i) in order.iter().enumerate() {
+            perm[i] = k;
+        }
+        let square = |a: &Mat<f64>| Mat::<f64>::from_fn(n_s, n_s, |i, j| a[(order[i], order[j])]);
+        let rows = |a: &Mat<f64>| Mat::<f64>::from_fn(n_s, a.ncols(), |i, j| a[(order[i], j)]);
         Ok(SlidingCondensation {
             junction,
             offset,
             n_s,
             others,
-            f,
-            g: gm,
-            w,
-            v,
+            f: square(&f),
+            g: rows(&gm),
+            w: square(&w),
+            v: rows(&v),
             s_yy,
             n_yy,
-            psi,
+            psi: rows(&psi),
             lambda,
             r_psi,
+            perm,
+            order,
         })
     }
 
@@ -205,24 +221,32 @@ impl SlidingCondensation {
         let mut cols = Vec::with_capacity(n_p);
         for &i in &index {
             for d in 0..3 {
-                cols.push(i + d - self.offset);
+                cols.push(self.perm[i + d - self.offset]);
             }
         }
         let c = Mat::<f64>::from_fn(6, n_p, |r, j| vn.c_v[(r, j)]);
         let n_y = self.others.len();
-        let gather =
-            |a: &Mat<f64>, ncols: usize| Mat::<f64>::from_fn(n_p, ncols, |i, j| a[(cols[i], j)]);
+        // The patch's strip DOFs span the stored range `lo .. hi` (compact: stored along the
+        // axis); C spread over that range (zero on the range's DOFs off the patch) gives the
+        // products as contiguous sub-blocks of F, W, G, V, Ψ, with no gather.
+        let lo = cols.iter().copied().min().unwrap_or(0);
+        let hi = cols.iter().copied().max().map_or(0, |h| h + 1);
+        let span = hi - lo;
+        let mut c_span = Mat::<f64>::zeros(6, span);
+        for (j, &q) in cols.iter().enumerate() {
+            for r in 0..6 {
+                c_span[(r, q - lo)] = c[(r, j)];
+            }
+        }
         // C F Cᵀ, C W Cᵀ: only the patch block of F and W is needed.
-        let f_pp = Mat::<f64>::from_fn(n_p, n_p, |i, j| self.f[(cols[i], cols[j])]);
-        let w_pp = Mat::<f64>::from_fn(n_p, n_p, |i, j| self.w[(cols[i], cols[j])]);
-        let cfc = &c * &f_pp * c.transpose();
+        let cfc = &c_span * (self.f.as_ref().submatrix(lo, lo, span, span) * c_span.transpose());
         let a = solve_spd(cfc.as_ref(), Mat::<f64>::identity(6, 6).as_ref())?;
-        let c_g = &c * gather(&self.g, n_y);
-        let c_v = &c * gather(&self.v, n_y);
-        let cwc = &c * &w_pp * c.transpose();
+        let c_g = &c_span * self.g.as_ref().subrows(lo, span);
+        let c_v = &c_span * self.v.as_ref().subrows(lo, span);
+        let cwc = &c_span * (self.w.as_ref().submatrix(lo, lo, span, span) * c_span.transpose());
         let r = self.psi.ncols();
         let dim = 6 + n_y + r;
-        let c_psi = &c * gather(&self.psi, r); // 6 × r
+        let c_psi = &c_span * self.psi.as_ref().subrows(lo, span); // 6 × r
         let b = &a * &c_psi;
         let a_cg = &a * &c_g;
         // In the coordinates (a, y, η): K = blockdiag(A⁻¹, S_yy, Λ − (CΨ)ᵀ A (CΨ)),
@@ -313,8 +337,8 @@ impl SlidingCondensation {
         let n = self.n_s + n_y;
         let mut e = Mat::<f64>::zeros(n, dim);
         for j in 0..dim {
-            for i in 0..self.n_s {
-                e[(self.offset + i, j)] = bl[(i, j)];
+            for (k, &i) in self.order.iter().enumerate() {
+                e[(self.offset + i, j)] = bl[(k, j)];
             }
             for (q, &o) in self.others.iter().enumerate() {
                 e[(o, j)] = bl[(self.n_s + q, j)];
@@ -322,6 +346,26 @@ impl SlidingCondensation {
         }
         e
     }
+}
+
+/// The strip DOFs (`0..n_s`, node `q` owning `3q .. 3q + 3`) ordered by their node's axial
+/// coordinate (ties by node); the identity order if the junction's layout is not 3 DOFs per
+/// node or its axis is degenerate.
+fn axial_order(g: &super::junction::JunctionGeometry, n_s: usize) -> Vec<usize> {
+    let identity = || (0..n_s).collect();
+    let JunctionKind::Sliding { axis, .. } = g.kind else {
+        return identity();
+    };
+    if n_s != 3 * g.coords.len() {
+        return identity();
+    }
+    let Ok(axis) = super::junction::unit_axis(&g.name, axis) else {
+        return identity();
+    };
+    let along = |x: [f64; 3]| axis[0] * x[0] + axis[1] * x[1] + axis[2] * x[2];
+    let mut nodes: Vec<usize> = (0..g.coords.len()).collect();
+    nodes.sort_by(|&p, &q| along(g.coords[p]).total_cmp(&along(g.coords[q])).then(p.cmp(&q)));
+    nodes.iter().flat_map(|&q| [3 * q, 3 * q + 1, 3 * q + 2]).collect()
 }
 
 /// `L = [[A, A C G, 0], [0, I, 0], [0, 0, I]]` (`z = [U; y; η] ↦ [a; y; η]`).
