@@ -1907,8 +1907,9 @@ type DenseModes = (Vec<f64>, Mat<f64>, Vec<f64>);
 /// wanted modes are the largest, best separated `μ`, and no product with `K` enters the
 /// iteration (so stiff parts on soft joints, `λ_max / λ_min ~ 1e10`, cost no accuracy).
 /// Block Krylov space of `A` (block size `⌈count/2⌉ + 3`, random start) with full
-/// reorthogonalisation ([`orthonormalise`]), Rayleigh–Ritz on the whole basis after each block
-/// (`T = Vᵀ A V` grown by its new columns, [`symmetric_eigen`]). Stopping: every wanted Ritz
+/// reorthogonalisation ([`orthonormalise`]), Rayleigh–Ritz on the whole basis
+/// (`T = Vᵀ A V` grown by its new columns, [`symmetric_eigen`]) at `max(count, 2 block)` columns,
+/// then every second block (a pass costs about two blocks). Stopping: every wanted Ritz
 /// pair has `‖A y − θ y‖ ≤ τ θ` (τ = `tol` at first), then the **true** residuals
 /// `‖Kφ − λMφ‖ / ‖Kφ‖` are computed with `K`, `M` on the final vectors; if one exceeds `tol`,
 /// τ is tightened by the excess and the space extended. At `max_basis` columns without
@@ -1955,6 +1956,10 @@ fn dense_lowest(
     let mut j = 0; // columns of v with A applied
     let mut have = b; // orthonormal columns in v
     let mut ztol = tol;
+    // Rayleigh–Ritz once the basis has `next_rr` columns; after a pass that did not converge,
+    // two blocks later (a pass costs about as much as two blocks: its j × j eigensolve and
+    // the n × j × count products)
+    let mut next_rr = count.max(2 * b).min(dmax);
     loop {
         // A on the block v[:, j..have]: X = L⁻ᵀ V, Y = M X, W = L⁻¹ Y
         let bj = have - j;
@@ -2004,7 +2009,7 @@ fn dense_lowest(
                 have = j + next;
             }
         }
-        if j >= count.max(2 * b).min(dmax) || have == j {
+        if j >= next_rr || have == j {
             // Rayleigh–Ritz: the `count` largest θ of T (j × j)
             let (theta, s) = symmetric_eigen(t.as_ref().submatrix(0, 0, j, j))
                 .map_err(|source| SynthesisError::Solve { what: "Rayleigh–Ritz", source })?;
@@ -2067,6 +2072,7 @@ fn dense_lowest(
                     tolerance: tol,
                 });
             }
+            next_rr = j + 2 * b;
         }
     }
 }
