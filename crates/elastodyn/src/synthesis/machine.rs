@@ -1913,8 +1913,8 @@ type DenseModes = (Vec<f64>, Mat<f64>, Vec<f64>);
 /// pair has `‖A y − θ y‖ ≤ τ θ` (τ = `tol` at first), then the **true** residuals
 /// `‖Kφ − λMφ‖ / ‖Kφ‖` are computed with `K`, `M` on the final vectors; if one exceeds `tol`,
 /// τ is tightened by the excess and the space extended. At `max_basis` columns without
-/// convergence: [`SynthesisError::NotConverged`]. Buffers are allocated once (`n × (max_basis
-/// + block)` for the basis and for `A V`); each step costs two triangular solves with `L`
+/// convergence: [`SynthesisError::NotConverged`]. Buffers (`n × (basis + block)` for the basis
+/// and for `A V`) start at 8 blocks and double as needed; each step costs two triangular solves with `L`
 /// and one product with `M` on a block, plus `O(n · dim · block)` of orthogonalisation.
 #[allow(non_snake_case)]
 fn dense_lowest(
@@ -1936,9 +1936,12 @@ fn dense_lowest(
     // against 84 with 14 and 120 with 20)
     let b = (count.div_ceil(2) + 3).min(dmax);
     let mut rng = Rng(0x5eed_1234_abcd_ef01);
-    let mut v = Mat::<f64>::zeros(n, dmax + b);
-    let mut av = Mat::<f64>::zeros(n, dmax);
-    let mut t = Mat::<f64>::zeros(dmax, dmax);
+    // basis, A V and T start at 8 blocks (the usual size at convergence) and grow by doubling
+    // up to `dmax`: zeroing n × n buffers up front cost more than the iteration on small runs
+    let start = (8 * b).min(dmax);
+    let mut v = Mat::<f64>::zeros(n, start + b);
+    let mut av = Mat::<f64>::zeros(n, start);
+    let mut t = Mat::<f64>::zeros(start, start);
     let mut c = Mat::<f64>::zeros(dmax + b, b);
     let mut x = Mat::<f64>::zeros(n, b);
     let mut y = Mat::<f64>::zeros(n, count);
@@ -1963,6 +1966,11 @@ fn dense_lowest(
     loop {
         // A on the block v[:, j..have]: X = L⁻ᵀ V, Y = M X, W = L⁻¹ Y
         let bj = have - j;
+        if av.ncols() < have {
+            let cols = have.max(2 * av.ncols()).min(dmax);
+            av.resize_with(n, cols, |_, _| 0.0);
+            t.resize_with(cols, cols, |_, _| 0.0);
+        }
         {
             let mut xb = x.as_mut().subcols_mut(0, bj);
             xb.copy_from(v.as_ref().subcols(j, bj));
@@ -1997,6 +2005,10 @@ fn dense_lowest(
         // next block: W orthonormalised against the basis
         let next = (dmax - j).min(b);
         if next > 0 {
+            if v.ncols() < j + next {
+                let cols = (j + next).max(2 * v.ncols()).min(dmax + b);
+                v.resize_with(n, cols, |_, _| 0.0);
+            }
             let (src, dst) = (av.as_ref().subcols(j - bj, next.min(bj)), j);
             let mut target = v.as_mut().subcols_mut(dst, next);
             target.rb_mut().subcols_mut(0, next.min(bj)).copy_from(src);
