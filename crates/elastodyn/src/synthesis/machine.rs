@@ -1907,13 +1907,14 @@ type DenseModes = (Vec<f64>, Mat<f64>, Vec<f64>);
 /// wanted modes are the largest, best separated `μ`, and no product with `K` enters the
 /// iteration (so stiff parts on soft joints, `λ_max / λ_min ~ 1e10`, cost no accuracy).
 /// Block Krylov space of `A` (block size `⌈count/2⌉ + 3`, random start) with full
-/// reorthogonalisation ([`orthonormalise`]), Rayleigh–Ritz on the whole basis after each block
-/// (`T = Vᵀ A V` grown by its new columns, [`symmetric_eigen`]). Stopping: every wanted Ritz
+/// reorthogonalisation ([`orthonormalise`]), Rayleigh–Ritz on the whole basis
+/// (`T = Vᵀ A V` grown by its new columns, [`symmetric_eigen`]) at `max(count, 2 block)` columns,
+/// then every second block (a pass costs about two blocks). Stopping: every wanted Ritz
 /// pair has `‖A y − θ y‖ ≤ τ θ` (τ = `tol` at first), then the **true** residuals
 /// `‖Kφ − λMφ‖ / ‖Kφ‖` are computed with `K`, `M` on the final vectors; if one exceeds `tol`,
 /// τ is tightened by the excess and the space extended. At `max_basis` columns without
-/// convergence: [`SynthesisError::NotConverged`]. Buffers are allocated once (`n × (max_basis
-/// + block)` for the basis and for `A V`); each step costs two triangular solves with `L`
+/// convergence: [`SynthesisError::NotConverged`]. Buffers (`n × (basis + block)` for the basis
+/// and for `A V`) start at 8 blocks and double as needed; each step costs two triangular solves with `L`
 /// and one product with `M` on a block, plus `O(n · dim · block)` of orthogonalisation.
 #[allow(non_snake_case)]
 fn dense_lowest(
@@ -1935,9 +1936,12 @@ fn dense_lowest(
     // against 84 with 14 and 120 with 20)
     let b = (count.div_ceil(2) + 3).min(dmax);
     let mut rng = Rng(0x5eed_1234_abcd_ef01);
-    let mut v = Mat::<f64>::zeros(n, dmax + b);
-    let mut av = Mat::<f64>::zeros(n, dmax);
-    let mut t = Mat::<f64>::zeros(dmax, dmax);
+    // basis, A V and T start at 8 blocks (the usual size at convergence) and grow by doubling
+    // up to `dmax`: zeroing n × n buffers up front cost more than the iteration on small runs
+    let start = (8 * b).min(dmax);
+    let mut v = Mat::<f64>::zeros(n, start + b);
+    let mut av = Mat::<f64>::zeros(n, start);
+    let mut t = Mat::<f64>::zeros(start, start);
     let mut c = Mat::<f64>::zeros(dmax + b, b);
     let mut x = Mat::<f64>::zeros(n, b);
     let mut y = Mat::<f64>::zeros(n, count);
@@ -1955,9 +1959,18 @@ fn dense_lowest(
     let mut j = 0; // columns of v with A applied
     let mut have = b; // orthonormal columns in v
     let mut ztol = tol;
+    // Rayleigh–Ritz once the basis has `next_rr` columns; after a pass that did not converge,
+    // two blocks later (a pass costs about as much as two blocks: its j × j eigensolve and
+    // the n × j × count products)
+    let mut next_rr = count.max(2 * b).min(dmax);
     loop {
         // A on the block v[:, j..have]: X = L⁻ᵀ V, Y = M X, W = L⁻¹ Y
         let bj = have - j;
+        if av.ncols() < have {
+            let cols = have.max(2 * av.ncols()).min(dmax);
+            av.resize_with(n, cols, |_, _| 0.0);
+            t.resize_with(cols, cols, |_, _| 0.0);
+        }
         {
             let mut xb = x.as_mut().subcols_mut(0, bj);
             xb.copy_from(v.as_ref().subcols(j, bj));
@@ -1992,6 +2005,10 @@ fn dense_lowest(
         // next block: W orthonormalised against the basis
         let next = (dmax - j).min(b);
         if next > 0 {
+            if v.ncols() < j + next {
+                let cols = (j + next).max(2 * v.ncols()).min(dmax + b);
+                v.resize_with(n, cols, |_, _| 0.0);
+            }
             let (src, dst) = (av.as_ref().subcols(j - bj, next.min(bj)), j);
             let mut target = v.as_mut().subcols_mut(dst, next);
             target.rb_mut().subcols_mut(0, next.min(bj)).copy_from(src);
@@ -2004,7 +2021,7 @@ fn dense_lowest(
                 have = j + next;
             }
         }
-        if j >= count.max(2 * b).min(dmax) || have == j {
+        if j >= next_rr || have == j {
             // Rayleigh–Ritz: the `count` largest θ of T (j × j)
             let (theta, s) = symmetric_eigen(t.as_ref().submatrix(0, 0, j, j))
                 .map_err(|source| SynthesisError::Solve { what: "Rayleigh–Ritz", source })?;
@@ -2067,6 +2084,7 @@ fn dense_lowest(
                     tolerance: tol,
                 });
             }
+            next_rr = j + 2 * b;
         }
     }
 }
