@@ -25,7 +25,7 @@ use crate::joint::{rotate_stiffness, Mat6};
 use crate::kinematics::transform::{mat_mul, mat_vec, rot_axis_angle, transpose};
 use crate::kinematics::{Mat3, Pose, Vec3};
 use crate::mesh::primitive::{box_mesh, BoxParams};
-use crate::mesh::{SurfaceGroup, TetKind};
+use crate::mesh::{Mesh, SurfaceGroup, TetKind};
 use crate::reduce::{reduce, JunctionSpec, ReduceParams, ReducedComponent};
 
 const A: f64 = 0.1; // cube edge (m)
@@ -72,6 +72,20 @@ pub(crate) fn spring(q: &Mat3, kt: [f64; 3], kr: [f64; 3]) -> Mat6 {
 
 pub(crate) fn site(body: usize, attachment: usize) -> Site {
     Site { body, attachment }
+}
+
+/// Adds the group `pad`: the facets of `ymax` whose centroid has `lo < x < hi`.
+pub(crate) fn add_pad(mesh: &mut Mesh, lo: f64, hi: f64) {
+    let g = mesh.groups["ymax"].clone();
+    let mut facets = Vec::new();
+    for f in 0..g.n_facets() {
+        let conn = g.facet(f);
+        let xc: f64 = conn.iter().map(|&a| mesh.nodes[a][0]).sum::<f64>() / conn.len() as f64;
+        if xc > lo && xc < hi {
+            facets.extend_from_slice(conn);
+        }
+    }
+    mesh.groups.insert("pad".into(), SurfaceGroup::new("pad", g.kind, facets));
 }
 
 /// Body-frame rigid mass matrix about the origin of the cube, independent closed form:
@@ -590,16 +604,7 @@ fn spring_chain(nb: usize) -> SpringChain {
     })
     .expect("valid box");
     // a pad in the middle of the ymax face, disjoint from xmin and xmax
-    let g = mesh.groups["ymax"].clone();
-    let mut facets = Vec::new();
-    for f in 0..g.n_facets() {
-        let conn = g.facet(f);
-        let xc: f64 = conn.iter().map(|&a| mesh.nodes[a][0]).sum::<f64>() / conn.len() as f64;
-        if xc > 0.3 * A && xc < 0.7 * A {
-            facets.extend_from_slice(conn);
-        }
-    }
-    mesh.groups.insert("pad".into(), SurfaceGroup::new("pad", g.kind, facets));
+    add_pad(&mut mesh, 0.3 * A, 0.7 * A);
     let junctions = [
         JunctionSpec::condensed("xmin"),
         JunctionSpec::condensed("xmax"),

@@ -12,7 +12,7 @@
 // Index loops over small fixed ranges read better here.
 #![allow(clippy::needless_range_loop)]
 
-use super::tests::{rot, site, spring};
+use super::tests::{add_pad, rot, site, spring};
 use std::time::Instant;
 
 use faer::Mat;
@@ -24,7 +24,7 @@ use crate::fe::assembly::AssemblyParams;
 use crate::fe::Material;
 use crate::kinematics::{Pose, Vec3};
 use crate::mesh::primitive::{box_mesh, BoxParams};
-use crate::mesh::{Mesh, SurfaceGroup, TetKind};
+use crate::mesh::{Mesh, TetKind};
 use crate::reduce::{reduce, JunctionSpec, ReduceParams};
 use crate::SparseMat;
 
@@ -40,16 +40,7 @@ fn bar(div: [usize; 3]) -> Mesh {
         kind: TetKind::Tet10,
     })
     .expect("valid box");
-    let g = mesh.groups["ymax"].clone();
-    let mut facets = Vec::new();
-    for f in 0..g.n_facets() {
-        let conn = g.facet(f);
-        let xc: f64 = conn.iter().map(|&a| mesh.nodes[a][0]).sum::<f64>() / conn.len() as f64;
-        if xc > 0.3 * A && xc < 0.7 * A {
-            facets.extend_from_slice(conn);
-        }
-    }
-    mesh.groups.insert("pad".into(), SurfaceGroup::new("pad", g.kind, facets));
+    add_pad(&mut mesh, 0.3 * A, 0.7 * A);
     mesh
 }
 
