@@ -38,6 +38,7 @@ use crate::mesh::gmsh::{read_msh, GmshError};
 use crate::mesh::{Mesh, MeshError};
 use crate::model::{BodyGeometry, KinematicsSolver, Model, ModelError, Side};
 use crate::reduce::file::{load_or_reduce, Provenance, ReducedFileError};
+use crate::reduce::junction::unit_axis;
 use crate::reduce::sliding::SlidingCondensation;
 use crate::reduce::{JunctionKind, ReduceError, ReduceParams, ReducedComponent};
 use crate::synthesis::full::{FullAttachment, FullBody, Sliding, SynthesisFullError};
@@ -45,7 +46,7 @@ use crate::synthesis::machine::{
     assemble, modes_with, tool_compliance_with, BlockMatrix, BodyBlock, Connection, Expansion,
     Machine, ModeParams, Modes, Site, SynthesisError, ToolCompliance,
 };
-use crate::synthesis::reduced::{add_point_mass, reduced_block, Attachment};
+use crate::synthesis::reduced::{add_point_mass, reduced_block, rigid_at, Attachment};
 
 /// Errors of [`MachineModel`]; each names the body or joint concerned.
 #[derive(Debug, thiserror::Error)]
@@ -584,8 +585,9 @@ impl MachineModel {
                 g.name
             )));
         };
-        let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-        let pos = (axis[0] * point[0] + axis[1] * point[1] + axis[2] * point[2]) / n;
+        let axis = unit_axis(&g.name, axis)
+            .map_err(|source| MachineError::Sliding { body: name.clone(), source })?;
+        let pos = axis[0] * point[0] + axis[1] * point[1] + axis[2] * point[2];
         let patch = cond
             .at(rc, pos, Some(point))
             .map_err(|source| MachineError::Sliding { body: name.clone(), source })?;
@@ -626,18 +628,11 @@ impl MachineModel {
         let dim = patch.k.nrows();
         let r_y = rc.rigid_body_vectors([0.0; 3]);
         let mut rigid = Mat::<f64>::zeros(dim, 6);
-        for d in 0..3 {
-            rigid[(d, d)] = 1.0;
-            rigid[(3 + d, 3 + d)] = 1.0;
+        for (a, row) in rigid_at(point).iter().enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                rigid[(a, c)] = v;
+            }
         }
-        // ε = t + θ × x
-        let x = point;
-        rigid[(0, 4)] = x[2];
-        rigid[(0, 5)] = -x[1];
-        rigid[(1, 3)] = -x[2];
-        rigid[(1, 5)] = x[0];
-        rigid[(2, 3)] = x[1];
-        rigid[(2, 4)] = -x[0];
         for (r, &o) in others.iter().enumerate() {
             for c in 0..6 {
                 rigid[(6 + r, c)] = r_y[(o, c)];

@@ -44,6 +44,7 @@
 
 use faer::Mat;
 
+use super::craig_bampton::symmetrise;
 use super::{JunctionKind, ReduceError, ReducedComponent};
 use crate::solve::dense::{generalized_eigen, solve_spd};
 use crate::solve::sparse::SolveError;
@@ -389,8 +390,4 @@ fn lift(a: &Mat<f64>, a_cg: &Mat<f64>, n_y: usize, r: usize) -> Mat<f64> {
             }
         }
     })
-}
-
-fn symmetrise(a: &mut Mat<f64>) {
-    super::craig_bampton::symmetrise(a);
 }

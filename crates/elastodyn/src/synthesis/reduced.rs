@@ -43,6 +43,7 @@ use super::machine::{BlockMatrix, BodyBlock, Expansion, SynthesisError};
 use super::rbe3::{virtual_node, Rbe3Form, VirtualNode};
 use crate::kinematics::transform::{norm, skew, sub};
 use crate::kinematics::{Mat3, Vec3};
+use crate::reduce::craig_bampton::symmetrise;
 use crate::reduce::{JunctionKind, ReducedComponent};
 use crate::SparseMat;
 
@@ -230,7 +231,7 @@ fn eliminate(
 
 /// The rigid motion of a point `x` for the body-origin rigid motion columns
 /// (translations x, y, z, rotations x, y, z): `6 × 6`, rows `(ε, ξ)` at `x`.
-fn rigid_at(x: Vec3) -> [[f64; 6]; 6] {
+pub(crate) fn rigid_at(x: Vec3) -> [[f64; 6]; 6] {
     // ε = t + θ × x = t − [x]× θ, ξ = θ
     let s = skew(x);
     let mut g = [[0.0; 6]; 6];
@@ -375,8 +376,8 @@ pub fn reduced_block(
             st.congruence(&mut m, &cols, &coef);
             st.right(&mut e, &cols, &coef);
         }
-        symmetrize(&mut k);
-        symmetrize(&mut m);
+        symmetrise(&mut k);
+        symmetrise(&mut m);
         Expansion::Dense(e)
     };
     let mut rigid = rc.rigid_body_vectors([0.0; 3]);
@@ -397,17 +398,6 @@ pub fn reduced_block(
         rigid,
         expand,
     })
-}
-
-fn symmetrize(a: &mut Mat<f64>) {
-    let n = a.nrows();
-    for j in 0..n {
-        for i in j + 1..n {
-            let v = 0.5 * (a[(i, j)] + a[(j, i)]);
-            a[(i, j)] = v;
-            a[(j, i)] = v;
-        }
-    }
 }
 
 /// The 6×6 rigid-body mass matrix of a mass `mass` (kg) with centre `center` and inertia
