@@ -844,6 +844,52 @@ mod tests {
         assert!((&rn - &ro).norm_max() <= 1e-10 * ro.norm_max());
     }
 
+    /// The congruence kernel of the patch coordinates (`patches::congruence_pair`) against
+    /// faer's general sparse products `Tᵀ (k T)`, `Tᵀ (m T)` (an independent implementation)
+    /// on the bar of `patch_coordinates_match_the_single_elimination`: the same structural
+    /// pattern, values to 1e-13 of the largest entry (the sums run in another order; each
+    /// entry sums a few hundred terms of either sign, so round-off is ~1e-14 of the largest).
+    #[test]
+    fn congruence_matches_sparse_products() {
+        use faer::sparse::linalg::matmul::sparse_sparse_matmul;
+        let mesh = beam([4, 5, 5], [0.8, 0.25, 0.25]);
+        let body =
+            FullBody::new(&mesh, &Material::default(), "bar", &AssemblyParams::default()).unwrap();
+        let atts = [att("xmin", [0.0, 0.125, 0.125]), att("xmax", [0.85, 0.1, 0.15])];
+        let blk = body.block(&atts).unwrap();
+        let Expansion::Sparse(t) = &blk.expand else { panic!("sparse expansion expected") };
+        let tt = t.as_ref().transpose().to_col_major().unwrap();
+        let par = faer::Par::Seq;
+        for (what, a, got) in [("k", &body.k, sparse(&blk.k)), ("m", &body.m, sparse(&blk.m))] {
+            let at = sparse_sparse_matmul(a.as_ref(), t.as_ref(), 1.0, par).unwrap();
+            let want = sparse_sparse_matmul(tt.as_ref(), at.as_ref(), 1.0, par).unwrap();
+            assert_eq!(got.compute_nnz(), want.compute_nnz(), "{what}: stored entries");
+            let scale = want.val().iter().fold(0.0f64, |s, v| s.max(v.abs()));
+            let mut col = vec![0.0f64; got.nrows()];
+            for j in 0..got.ncols() {
+                let (wr, wv) = (want.symbolic().row_idx_of_col_raw(j), want.val_of_col(j));
+                for (&i, &v) in wr.iter().zip(wv) {
+                    col[i] = v;
+                }
+                let gr = got.symbolic().row_idx_of_col_raw(j);
+                assert!(gr.windows(2).all(|w| w[0] < w[1]), "{what}: column {j} not sorted");
+                let mut seen = wr.to_vec();
+                seen.sort_unstable();
+                assert_eq!(gr, &seen[..], "{what}: pattern of column {j}");
+                for (&i, &v) in gr.iter().zip(got.val_of_col(j)) {
+                    assert!(
+                        (v - col[i]).abs() <= 1e-13 * scale,
+                        "{what}[{i}, {j}]: {v:e} vs {:e}",
+                        col[i]
+                    );
+                }
+                for &i in wr {
+                    col[i] = 0.0;
+                }
+            }
+        }
+    }
+
     // ---- statics ---------------------------------------------------------------------------
 
     /// Cantilever 1.0 × 0.1 × 0.1 m (TET10 10 × 2 × 2), clamped at the virtual node of xmin,

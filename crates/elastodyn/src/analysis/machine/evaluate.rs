@@ -1,7 +1,7 @@
 //! The reduced machine at a pose ([`MachineModel::evaluate`]): joint stiffnesses, blocks of the
 //! sliding bodies, assembly (Eq. 10–11, 15–20), tool-point compliance and the lowest modes.
 
-use std::borrow::Cow;
+use std::sync::Arc;
 use std::time::Instant;
 
 use faer::Mat;
@@ -20,6 +20,29 @@ use crate::synthesis::machine::{
 use crate::synthesis::reduced::{rigid_at, rigid_mass_matrix};
 
 use super::*;
+
+/// A body block handed to [`MachineModel::solve_blocks`]: borrowed (copied into the result)
+/// or shared (the full reference's, kept by the result without a copy).
+pub(super) enum HeldBlock<'a> {
+    Borrowed(&'a BodyBlock),
+    Shared(Arc<BodyBlock>),
+}
+
+impl HeldBlock<'_> {
+    fn as_ref(&self) -> &BodyBlock {
+        match self {
+            HeldBlock::Borrowed(b) => b,
+            HeldBlock::Shared(b) => b,
+        }
+    }
+
+    fn into_shared(self) -> Arc<BodyBlock> {
+        match self {
+            HeldBlock::Borrowed(b) => Arc::new(b.clone()),
+            HeldBlock::Shared(b) => b,
+        }
+    }
+}
 
 /// The modes asked of [`MachineModel::solve`]: their tolerance, their count and the mode
 /// solver's start (a map's [`WarmStart`], or none: a cold start).
@@ -206,16 +229,16 @@ impl MachineModel {
         t_blocks: f64,
         request: ModeRequest<'_>,
     ) -> Result<(PoseResult, MachineFactor), MachineError> {
-        let blocks = blocks.iter().map(|&b| Cow::Borrowed(b)).collect();
+        let blocks = blocks.iter().map(|&b| HeldBlock::Borrowed(b)).collect();
         self.solve_blocks(poses, blocks, connections, t_blocks, request)
     }
 
-    /// [`Self::solve`] with blocks the result may take over (owned: the full reference's
-    /// sparse blocks, hundreds of megabytes, are moved into the result, not copied).
+    /// [`Self::solve`] with blocks the result may share (the full reference's sparse blocks,
+    /// hundreds of megabytes, are shared with the result, not copied).
     pub(super) fn solve_blocks(
         &self,
         poses: &[Pose],
-        owned: Vec<Cow<'_, BodyBlock>>,
+        owned: Vec<HeldBlock<'_>>,
         connections: &[Connection],
         t_blocks: f64,
         request: ModeRequest<'_>,
@@ -259,7 +282,7 @@ impl MachineModel {
             machine,
             blocks: {
                 drop(refs);
-                owned.into_iter().map(Cow::into_owned).collect()
+                owned.into_iter().map(HeldBlock::into_shared).collect()
             },
         };
         Ok((r, factor))

@@ -1,6 +1,7 @@
 //! The full FE reference at a pose ([`MachineModel::evaluate_full`]): the unreduced parts with the
 //! same joints and virtual-node relations, and mode shapes on the meshes.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use crate::fe::assembly::AssemblyParams;
@@ -10,6 +11,7 @@ use crate::reduce::JunctionKind;
 use crate::synthesis::full::{FullAttachment, FullBody, Sliding};
 use crate::synthesis::machine::MachineFactor;
 
+use super::evaluate::HeldBlock;
 use super::*;
 
 impl MachineModel {
@@ -83,16 +85,14 @@ impl MachineModel {
                     }
                 })
                 .collect();
-            let mut block = full[b].block(&attachments)?;
-            add_masses(&mut block, &plan.masses, &body.masses)?;
-            blocks.push(block);
+            blocks.push(HeldBlock::Shared(self.full_block(b, &full[b], attachments)?));
         }
         let joints = self.posed_joints(poses, None)?;
         let connections = self.connections_of(&joints)?;
         let t_blocks = t0.elapsed().as_secs_f64();
         let (r, f) = self.solve_blocks(
             poses,
-            blocks.into_iter().map(std::borrow::Cow::Owned).collect(),
+            blocks,
             &connections,
             t_blocks,
             super::evaluate::ModeRequest {
@@ -103,6 +103,38 @@ impl MachineModel {
             },
         )?;
         Ok((r, f, joints))
+    }
+
+    /// Body `b`'s full block for `attachments` (point masses added): the cached one where the
+    /// body has no sliding attachment and the cache holds its block for the same attachments
+    /// (the body-frame block of such a body does not change with the pose), else built (and
+    /// cached for a body without a sliding attachment).
+    fn full_block(
+        &self,
+        b: usize,
+        body: &FullBody,
+        attachments: Vec<FullAttachment>,
+    ) -> Result<Arc<BodyBlock>, MachineError> {
+        let fixed = attachments.iter().all(|a| a.sliding.is_none());
+        let lock = || self.full_blocks.lock().unwrap_or_else(|e| e.into_inner());
+        if fixed {
+            if let Some(Some((atts, block))) = lock().get(b) {
+                if *atts == attachments {
+                    return Ok(Arc::clone(block));
+                }
+            }
+        }
+        let mut block = body.block(&attachments)?;
+        add_masses(&mut block, &self.plans[b].masses, &self.model.bodies[b].masses)?;
+        let block = Arc::new(block);
+        if fixed {
+            let mut cache = lock();
+            if cache.len() < self.plans.len() {
+                cache.resize(self.plans.len(), None);
+            }
+            cache[b] = Some((attachments, Arc::clone(&block)));
+        }
+        Ok(block)
     }
 
     /// The full reference's Sturm shift, known before its modes: the reduced machine's
@@ -157,5 +189,91 @@ impl MachineModel {
             out.push((coords, disp));
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Reference: blocks built afresh for the same attachments, and a machine model that
+    //! evaluates only the second pose (the cache of pose-independent blocks may save work only).
+
+    use std::path::{Path, PathBuf};
+
+    use super::*;
+    use crate::synthesis::machine::{BlockMatrix, Expansion};
+
+    fn examples() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/examples")
+    }
+
+    fn load() -> MachineModel {
+        let cache = std::env::temp_dir().join("elastodyn-test-full-block-cache");
+        let params = MachineParams { modes: 4, cache_dir: Some(cache), ..Default::default() };
+        MachineModel::from_file(&examples().join("two_links.toml"), params).unwrap()
+    }
+
+    fn same_sparse(a: &BlockMatrix, b: &BlockMatrix) {
+        let (BlockMatrix::Sparse(a), BlockMatrix::Sparse(b)) = (a, b) else {
+            panic!("full blocks are sparse")
+        };
+        assert_eq!(a.symbolic().col_ptr(), b.symbolic().col_ptr());
+        assert_eq!(a.symbolic().row_idx(), b.symbolic().row_idx());
+        assert_eq!(a.val(), b.val());
+    }
+
+    /// two_links (no sliding attachment) at two poses: the second full pose shares the
+    /// first's blocks (the same allocation), which equal blocks built afresh for the second
+    /// pose's attachments entry for entry (same arithmetic), and its compliance and
+    /// eigenvalues equal those of a fresh machine model evaluating that pose alone to 1e-12
+    /// relative (the same computation; the bound allows the order of parallel sums).
+    #[test]
+    fn full_blocks_are_reused_across_poses() {
+        let m = load();
+        let p1 = m.solve_pose([0.71, 0.0, 0.09], [0.0, 0.0, 1.0], None).unwrap();
+        // two_links has no free joint coordinate (one pose per tool point); the second pose
+        // turns the whole machine by 0.3 rad about z (the ground joints' springs then act in
+        // other directions of the bodies: another machine, still a valid evaluation).
+        let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+        let turn = Pose::new([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], [0.0; 3]);
+        let p2: Vec<Pose> = p1.iter().map(|p| turn.compose(p)).collect();
+        let r1 = m.evaluate_full(&p1).unwrap();
+        let r2 = m.evaluate_full(&p2).unwrap();
+        let full = m.full.get().unwrap().as_ref().unwrap();
+        for (b, (x, y)) in r1.blocks.iter().zip(&r2.blocks).enumerate() {
+            assert!(Arc::ptr_eq(x, y), "body {b}: block rebuilt");
+            let plan = &m.plans[b];
+            let attachments: Vec<FullAttachment> = plan
+                .attachments
+                .iter()
+                .map(|p| FullAttachment {
+                    group: m.model.bodies[b].junctions[p.junction].name.clone(),
+                    point: m.place(b, p, &p2),
+                    sliding: None,
+                })
+                .collect();
+            let mut fresh = full[b].block(&attachments).unwrap();
+            add_masses(&mut fresh, &plan.masses, &m.model.bodies[b].masses).unwrap();
+            same_sparse(&y.k, &fresh.k);
+            same_sparse(&y.m, &fresh.m);
+            assert_eq!(y.attachments, fresh.attachments);
+            assert_eq!(y.points, fresh.points);
+            assert_eq!(y.rigid, fresh.rigid);
+            let (Expansion::Sparse(ey), Expansion::Sparse(ef)) = (&y.expand, &fresh.expand) else {
+                panic!("sparse expansions expected")
+            };
+            assert_eq!(ey.val(), ef.val());
+        }
+        let alone = load().evaluate_full(&p2).unwrap();
+        let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+        for i in 0..6 {
+            for j in 0..6 {
+                let (a, b) = (r2.compliance.c[i][j], alone.compliance.c[i][j]);
+                let scale = alone.compliance.c[i][i].abs().max(alone.compliance.c[j][j].abs());
+                assert!((a - b).abs() <= 1e-12 * scale, "c[{i}][{j}]: {a:e} vs {b:e}");
+            }
+        }
+        for (a, b) in r2.modes.eigenvalues.iter().zip(&alone.modes.eigenvalues) {
+            assert!(rel(*a, *b) <= 1e-12, "eigenvalue {a} vs {b}");
+        }
     }
 }

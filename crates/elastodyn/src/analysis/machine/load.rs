@@ -297,6 +297,7 @@ impl MachineModel {
             tool,
             closed_form,
             full: OnceLock::new(),
+            full_blocks: Default::default(),
         })
     }
 

@@ -200,8 +200,9 @@ pub struct PoseResult {
     pub seconds: [f64; 4],
     /// The assembled machine (for mode-shape output).
     pub machine: Machine,
-    /// The body blocks used (for mode-shape output).
-    pub blocks: Vec<BodyBlock>,
+    /// The body blocks used (for mode-shape output); shared, not copied, with the machine
+    /// model's cache of the full reference's pose-independent blocks.
+    pub blocks: Vec<Arc<BodyBlock>>,
 }
 
 /// One body's part of a mode shape: posed node coordinates and nodal displacements (global
@@ -231,11 +232,19 @@ pub struct MachineModel {
     tool: Site,
     closed_form: Option<Box<dyn ClosedForm>>,
     full: OnceLock<Result<Vec<FullBody>, String>>,
+    /// The full reference's blocks of the bodies without a sliding attachment, with the
+    /// attachments they were built for: their body-frame block does not depend on the pose
+    /// (only its rotation does, applied at assembly), so the next full pose reuses them.
+    full_blocks: FullBlockCache,
     /// The reductions (recovery matrices read on demand) and, per body, its entry there with
     /// the settings it was reduced with.
     store: ReducedStore,
     store_index: Vec<(usize, ReduceParams)>,
 }
+
+/// Per body: the attachments a full block was built for and the block (point masses added).
+type FullBlockCache =
+    std::sync::Mutex<Vec<Option<(Vec<crate::synthesis::full::FullAttachment>, Arc<BodyBlock>)>>>;
 
 fn add_masses(
     block: &mut BodyBlock,

@@ -376,45 +376,153 @@ pub(crate) fn patch_transform(
     drop(trip);
     let tt =
         t.as_ref().transpose().to_col_major().unwrap_or_else(|_| unreachable!("transpose of T"));
-    let par = faer::Par::rayon(0);
-    let congruence = |a: &SparseMat| -> SparseMat {
-        let at =
-            faer::sparse::linalg::matmul::sparse_sparse_matmul(a.as_ref(), t.as_ref(), 1.0, par)
-                .unwrap_or_else(|e| panic!("sparse product: {e:?}"));
-        faer::sparse::linalg::matmul::sparse_sparse_matmul(tt.as_ref(), at.as_ref(), 1.0, par)
-            .unwrap_or_else(|e| panic!("sparse product: {e:?}"))
-    };
-    let (k_new, m_new) = sorted_pair(congruence(k), congruence(m));
+    let (k_new, m_new) = congruence_pair(k, m, &t, &tt);
     PatchTransform { t, k: k_new, m: m_new, kept, shares, virtual_offset }
 }
 
-/// The two products (computed on one pattern, so with identical column pointers and row
-/// lists) with every column's rows sorted.
-fn sorted_pair(k: SparseMat, m: SparseMat) -> (SparseMat, SparseMat) {
-    let n = k.ncols();
-    let (ks, kv) = k.parts();
-    let ms = m.symbolic();
-    debug_assert_eq!(ks.col_ptr(), ms.col_ptr());
-    let col_ptr = ks.col_ptr().to_vec();
-    let (mut rows, mut kval, mut mval) =
-        (Vec::with_capacity(kv.len()), Vec::with_capacity(kv.len()), Vec::with_capacity(kv.len()));
-    let mut col: Vec<(usize, f64, f64)> = Vec::new();
-    for j in 0..n {
-        col.clear();
-        let (kr, mr) = (ks.row_idx_of_col_raw(j), ms.row_idx_of_col_raw(j));
-        for (((&i, &a), &i2), &b) in kr.iter().zip(k.val_of_col(j)).zip(mr).zip(m.val_of_col(j)) {
-            debug_assert_eq!(i, i2);
-            col.push((i, a, b));
-        }
-        col.sort_unstable_by_key(|e| e.0);
-        for &(i, a, b) in &col {
-            rows.push(i);
-            kval.push(a);
-            mval.push(b);
+/// `(Tᵀ k T, Tᵀ m T)` for `k`, `m` sharing one pattern (both triangles stored), `T` given by
+/// columns (`t`, CSC) and by rows (`tt`, the CSC of `Tᵀ`): both results on one pattern with
+/// sorted rows.
+///
+/// `T` is the identity on the kept DOFs plus six dense-ish rows per patch, so the general
+/// sparse product `Tᵀ (k T)` (two products per matrix, an intermediate `k T` and a sort) does
+/// much more work than needed. Here column `b` of the result is gathered directly:
+/// `Σ_g T[g, b] Σ_f T[f, ·]ᵀ k[f, g]` over the rows `g` of column `b` of `T`, the stored entries
+/// `f` of column `g` of `k` and the row `f` of `T` (one entry for a kept DOF), so every stored
+/// entry of `k` is read once per image pair, for `k` and `m` in the same traversal. Two passes
+/// over the columns, parallel over column ranges (rayon), as the machine's sparse assembly
+/// (`synthesis::assembly_sparse`): the first counts each column's distinct rows (the column
+/// pointers), the second accumulates the values and writes the sorted rows. The pattern is
+/// the structural one of the product (a cancellation leaves an explicit zero), as faer's
+/// symbolic product gives; the values equal it up to the order of the sums (test
+/// `congruence_matches_sparse_products`).
+pub(crate) fn congruence_pair(
+    k: &SparseMat,
+    m: &SparseMat,
+    t: &SparseMat,
+    tt: &SparseMat,
+) -> (SparseMat, SparseMat) {
+    use rayon::prelude::*;
+    let n = t.ncols();
+    debug_assert_eq!(k.symbolic().col_ptr(), m.symbolic().col_ptr());
+    debug_assert_eq!(k.symbolic().row_idx(), m.symbolic().row_idx());
+    let (kcp, krow, kv, mv) = (k.symbolic().col_ptr(), k.symbolic().row_idx(), k.val(), m.val());
+    let (tcp, trow, tv) = (t.symbolic().col_ptr(), t.symbolic().row_idx(), t.val());
+    let (rcp, rcol, rv) = (tt.symbolic().col_ptr(), tt.symbolic().row_idx(), tt.val());
+    // compressed storage (no per-column counts): column j is `ptr[j]..ptr[j + 1]`
+    assert!(
+        k.symbolic().col_nnz().is_none()
+            && t.symbolic().col_nnz().is_none()
+            && tt.symbolic().col_nnz().is_none(),
+        "congruence_pair: compressed matrices expected"
+    );
+    let g = Gather { tcp, trow, tv, kcp, krow, kv, mv, rcp, rcol, rv };
+    let n_tasks = (16 * rayon::current_num_threads()).clamp(1, n.max(1));
+    let ranges: Vec<(usize, usize)> =
+        (0..n_tasks).map(|i| (i * n / n_tasks, (i + 1) * n / n_tasks)).collect();
+    // pass 1: distinct rows of every column
+    let counts: Vec<Vec<usize>> = ranges
+        .par_iter()
+        .map_init(
+            || vec![usize::MAX; n],
+            |mark, &(c0, c1)| {
+                (c0..c1)
+                    .map(|b| {
+                        let mut cnt = 0usize;
+                        g.column(b, |a, _, _| {
+                            if mark[a] != b {
+                                mark[a] = b;
+                                cnt += 1;
+                            }
+                        });
+                        cnt
+                    })
+                    .collect()
+            },
+        )
+        .collect();
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0usize);
+    for c in counts.iter().flatten() {
+        col_ptr.push(col_ptr[col_ptr.len() - 1] + c);
+    }
+    drop(counts);
+    let nnz = col_ptr[n];
+    // pass 2: sorted rows and both values, written in place (each task its own slices)
+    let (mut rows, mut kval, mut mval) = (vec![0usize; nnz], vec![0.0f64; nnz], vec![0.0f64; nnz]);
+    let mut tasks = Vec::with_capacity(n_tasks);
+    {
+        let (mut r, mut a, mut b) = (&mut rows[..], &mut kval[..], &mut mval[..]);
+        for &(c0, c1) in &ranges {
+            let len = col_ptr[c1] - col_ptr[c0];
+            let (r1, r2) = std::mem::take(&mut r).split_at_mut(len);
+            let (a1, a2) = std::mem::take(&mut a).split_at_mut(len);
+            let (b1, b2) = std::mem::take(&mut b).split_at_mut(len);
+            (r, a, b) = (r2, a2, b2);
+            tasks.push((c0, c1, r1, a1, b1));
         }
     }
-    let nr = k.nrows();
+    tasks.into_par_iter().for_each_init(
+        || (vec![usize::MAX; n], vec![0.0f64; n], vec![0.0f64; n], Vec::<usize>::new()),
+        |(mark, acc_k, acc_m, touched), (c0, c1, r, a, b)| {
+            let base = col_ptr[c0];
+            for col in c0..c1 {
+                touched.clear();
+                g.column(col, |i, wk, wm| {
+                    if mark[i] != col {
+                        mark[i] = col;
+                        acc_k[i] = 0.0;
+                        acc_m[i] = 0.0;
+                        touched.push(i);
+                    }
+                    acc_k[i] += wk;
+                    acc_m[i] += wm;
+                });
+                touched.sort_unstable();
+                let p0 = col_ptr[col] - base;
+                for (p, &i) in (p0..).zip(touched.iter()) {
+                    r[p] = i;
+                    a[p] = acc_k[i];
+                    b[p] = acc_m[i];
+                }
+            }
+        },
+    );
     let sym =
-        |rows| faer::sparse::SymbolicSparseColMat::new_checked(nr, n, col_ptr.clone(), None, rows);
+        |rows| faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr.clone(), None, rows);
     (SparseMat::new(sym(rows.clone()), kval), SparseMat::new(sym(rows), mval))
+}
+
+/// The arrays [`congruence_pair`] reads: `T` by columns (`tcp`, `trow`, `tv`), `k` and `m` on
+/// one pattern (`kcp`, `krow`, `kv`, `mv`), `T` by rows (`rcp`, `rcol`, `rv`).
+struct Gather<'a> {
+    tcp: &'a [usize],
+    trow: &'a [usize],
+    tv: &'a [f64],
+    kcp: &'a [usize],
+    krow: &'a [usize],
+    kv: &'a [f64],
+    mv: &'a [f64],
+    rcp: &'a [usize],
+    rcol: &'a [usize],
+    rv: &'a [f64],
+}
+
+impl Gather<'_> {
+    /// Calls `f(a, w_k, w_m)` for every term `T[f, a] k[f, g] T[g, b]` (and `m`'s) of column
+    /// `b` of the congruence.
+    #[inline(always)]
+    fn column(&self, b: usize, mut f: impl FnMut(usize, f64, f64)) {
+        for p in self.tcp[b]..self.tcp[b + 1] {
+            let (g, tgb) = (self.trow[p], self.tv[p]);
+            for q in self.kcp[g]..self.kcp[g + 1] {
+                let row = self.krow[q];
+                let (wk, wm) = (self.kv[q] * tgb, self.mv[q] * tgb);
+                for r in self.rcp[row]..self.rcp[row + 1] {
+                    let c = self.rv[r];
+                    f(self.rcol[r], c * wk, c * wm);
+                }
+            }
+        }
+    }
 }
