@@ -384,6 +384,12 @@ impl CholeskySymbolic {
         self.n
     }
 
+    /// Whether `self` and `other` are the same analysis (clones of one
+    /// [`CholeskySymbolic::new`]), not merely equal ones.
+    pub fn same_analysis(&self, other: &CholeskySymbolic) -> bool {
+        Arc::ptr_eq(&self.inner, &other.inner)
+    }
+
     /// Number of stored entries of the factor `L` (for supernodal storage this includes the
     /// dense diagonal blocks).
     pub fn nnz_factor(&self) -> usize {
@@ -396,6 +402,11 @@ impl CholeskySymbolic {
     }
 
     fn check_matches(&self, a: SparseColMatRef<'_, usize, f64>) -> Result<(), SolveError> {
+        // Cheap mismatches first (a matrix of another pattern, e.g. the next pose's machine,
+        // usually differs in its order or its number of stored entries).
+        if a.nrows() == a.ncols() && a.ncols() == self.n && a.compute_nnz() != self.nnz {
+            return Err(SolveError::PatternMismatch { column: self.n });
+        }
         let n = check_square(a, "matrix")?;
         if n != self.n {
             return Err(SolveError::Dimension {

@@ -10,7 +10,7 @@ use super::assembly::{Machine, MachineMatrix, Site};
 use super::by_bodies::BodyFactor;
 use super::constraints::Constraints;
 use super::error::SynthesisError;
-use crate::solve::sparse::{Cholesky, SolveError};
+use crate::solve::sparse::{Cholesky, CholeskySymbolic, SolveError};
 
 /// Factor of the machine stiffness `K = L Lᵀ`, reused by statics and modes.
 pub enum MachineFactor {
@@ -48,8 +48,12 @@ impl MachineFactor {
     }
 }
 
-/// Cholesky factor of a dense or sparse `K` on its own (no body structure).
-fn plain_factor(k: &MachineMatrix) -> Result<MachineFactor, SynthesisError> {
+/// Cholesky factor of a dense or sparse `K` on its own (no body structure); a sparse one on
+/// `symbolic` where that matches.
+fn plain_factor(
+    k: &MachineMatrix,
+    symbolic: Option<&CholeskySymbolic>,
+) -> Result<MachineFactor, SynthesisError> {
     match k {
         MachineMatrix::Dense(k) => match k.llt(faer::Side::Lower) {
             Ok(l) => Ok(MachineFactor::Dense(l)),
@@ -59,13 +63,29 @@ fn plain_factor(k: &MachineMatrix) -> Result<MachineFactor, SynthesisError> {
                 },
             }),
         },
-        MachineMatrix::Sparse(k) => match Cholesky::factor(k.as_ref(), Par::rayon(0)) {
-            Ok(c) => Ok(MachineFactor::Sparse(c)),
-            Err(SolveError::NotPositiveDefinite { column }) => {
-                Err(SynthesisError::NotPositiveDefinite { dof: column })
-            }
-            Err(source) => Err(SynthesisError::Solve { what: "machine Cholesky", source }),
-        },
+        MachineMatrix::Sparse(k) => sparse_factor(k, symbolic),
+    }
+}
+
+/// The sparse Cholesky factor of `k` (all threads: a sparse machine's poses are solved one
+/// after the other), on `symbolic` where it matches `k`'s pattern, else on a fresh analysis.
+fn sparse_factor(
+    k: &crate::SparseMat,
+    symbolic: Option<&CholeskySymbolic>,
+) -> Result<MachineFactor, SynthesisError> {
+    let reused = symbolic.map(|s| s.factor_numeric(k.as_ref(), Par::rayon(0)));
+    let result = match reused {
+        Some(Err(SolveError::PatternMismatch { .. } | SolveError::Dimension { .. })) | None => {
+            Cholesky::factor(k.as_ref(), Par::rayon(0))
+        }
+        Some(r) => r,
+    };
+    match result {
+        Ok(c) => Ok(MachineFactor::Sparse(c)),
+        Err(SolveError::NotPositiveDefinite { column }) => {
+            Err(SynthesisError::NotPositiveDefinite { dof: column })
+        }
+        Err(source) => Err(SynthesisError::Solve { what: "machine Cholesky", source }),
     }
 }
 
@@ -73,30 +93,49 @@ impl Machine {
     /// Cholesky factor of `K` (error if `K` is not positive definite): by bodies for a dense
     /// machine ([`super::by_bodies`]), sparse supernodal otherwise.
     pub fn factor(&self) -> Result<MachineFactor, SynthesisError> {
+        self.factor_reusing(None)
+    }
+
+    /// [`Machine::factor`] where a sparse `K` (or constrained `K̃`) is factored on `symbolic`
+    /// (e.g. the symbolic analysis of the previous pose's factor, [`MachineFactor::symbolic`])
+    /// if that matches its pattern — checked by [`CholeskySymbolic::factor_numeric`]: order,
+    /// stored entries and a fingerprint of the pattern —, else on a fresh analysis (ordering,
+    /// elimination tree, supernodes). The numeric factor is the same either way: the analysis
+    /// depends on the pattern only.
+    pub fn factor_reusing(
+        &self,
+        symbolic: Option<&CholeskySymbolic>,
+    ) -> Result<MachineFactor, SynthesisError> {
         if let Some(t) = &self.constraints {
             // The constrained machine: its own K̃ (dense Cholesky or sparse), the by-bodies
             // path being laid out for the unconstrained DOFs.
-            let inner = plain_factor(&t.k)?;
+            let inner = plain_factor(&t.k, symbolic)?;
             return Ok(MachineFactor::Constrained { inner: Box::new(inner), t: Arc::clone(t) });
         }
         if let Some(pair) = &self.by_bodies {
             return Ok(MachineFactor::Bodies(Box::new(BodyFactor::new(Arc::clone(pair))?)));
         }
         match (&*self.k, &*self.m) {
-            (MachineMatrix::Dense(_), MachineMatrix::Dense(_)) => plain_factor(&self.k),
+            (MachineMatrix::Dense(_), MachineMatrix::Dense(_)) => plain_factor(&self.k, None),
             (MachineMatrix::Dense(_), MachineMatrix::Sparse(_)) => Err(SynthesisError::Params {
                 name: "machine",
                 reason: "K and M must both be dense or both sparse".into(),
             }),
             // The sparse (full FE) machine: its poses are solved one after the other, so
             // the factorization uses every thread.
-            (MachineMatrix::Sparse(k), _) => match Cholesky::factor(k.as_ref(), Par::rayon(0)) {
-                Ok(c) => Ok(MachineFactor::Sparse(c)),
-                Err(SolveError::NotPositiveDefinite { column }) => {
-                    Err(SynthesisError::NotPositiveDefinite { dof: column })
-                }
-                Err(source) => Err(SynthesisError::Solve { what: "machine Cholesky", source }),
-            },
+            (MachineMatrix::Sparse(k), _) => sparse_factor(k, symbolic),
+        }
+    }
+}
+
+impl MachineFactor {
+    /// The symbolic analysis of a sparse factor (of `K`, or of `K̃` for a constrained
+    /// machine), to factor the next pose's matrix with ([`Machine::factor_reusing`]).
+    pub fn symbolic(&self) -> Option<&CholeskySymbolic> {
+        match self {
+            MachineFactor::Sparse(c) => Some(c.symbolic()),
+            MachineFactor::Constrained { inner, .. } => inner.symbolic(),
+            MachineFactor::Dense(_) | MachineFactor::Bodies(_) => None,
         }
     }
 }

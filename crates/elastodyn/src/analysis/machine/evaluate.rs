@@ -250,7 +250,17 @@ impl MachineModel {
         let machine = assemble(blocks, poses, connections)?;
         let t_assemble = t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
-        let factor = machine.factor()?;
+        let factor = if machine.k.is_dense() {
+            machine.factor()?
+        } else {
+            // The full reference: the previous pose's symbolic analysis where the pattern is
+            // the same (a machine without sliding attachments, or the same pose again).
+            let lock = || self.full_symbolic.lock().unwrap_or_else(|e| e.into_inner());
+            let previous = lock().clone();
+            let f = machine.factor_reusing(previous.as_ref())?;
+            *lock() = f.symbolic().cloned();
+            f
+        };
         let compliance = tool_compliance_with(&machine, &factor, self.tool)?;
         let t_static = t0.elapsed().as_secs_f64();
         // A `--full` request is evaluated on the reduced machine first, and compared with it:

@@ -1,5 +1,12 @@
 //! The full FE reference at a pose ([`MachineModel::evaluate_full`]): the unreduced parts with the
 //! same joints and virtual-node relations, and mode shapes on the meshes.
+//!
+//! The parts' `k`, `m` are assembled at the first call and kept. A body's block
+//! ([`crate::synthesis::full::FullBody::block`], body frame) depends on the pose only through
+//! its attachment points: the block of a body without a sliding attachment is kept with the
+//! attachments it was built for and reused at the next pose with the same attachments (its
+//! rotation is applied at assembly); a sliding body's patch moves with the pose, so its block
+//! is rebuilt. The blocks are shared with the [`PoseResult`] (`Arc`), not copied.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -223,9 +230,11 @@ mod tests {
 
     /// two_links (no sliding attachment) at two poses: the second full pose shares the
     /// first's blocks (the same allocation), which equal blocks built afresh for the second
-    /// pose's attachments entry for entry (same arithmetic), and its compliance and
-    /// eigenvalues equal those of a fresh machine model evaluating that pose alone to 1e-12
-    /// relative (the same computation; the bound allows the order of parallel sums).
+    /// pose's attachments entry for entry (same arithmetic); its `K` (same pattern) is
+    /// factored on the first pose's symbolic analysis; and its compliance and
+    /// eigenvalues equal those of a fresh machine model evaluating that pose alone (fresh
+    /// blocks, fresh analysis) to 1e-12 relative (the same computation; the bound allows the
+    /// order of parallel sums).
     #[test]
     fn full_blocks_are_reused_across_poses() {
         let m = load();
@@ -236,8 +245,11 @@ mod tests {
         let (c, s) = (0.3f64.cos(), 0.3f64.sin());
         let turn = Pose::new([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], [0.0; 3]);
         let p2: Vec<Pose> = p1.iter().map(|p| turn.compose(p)).collect();
-        let r1 = m.evaluate_full(&p1).unwrap();
-        let r2 = m.evaluate_full(&p2).unwrap();
+        let (r1, f1, _) = m.evaluate_full_with(&p1, 4).unwrap();
+        let (r2, f2, _) = m.evaluate_full_with(&p2, 4).unwrap();
+        // the second factor reused the first's symbolic analysis (the same pattern)
+        let (s1, s2) = (f1.symbolic().unwrap(), f2.symbolic().unwrap());
+        assert!(s1.same_analysis(s2), "symbolic analysis not reused");
         let full = m.full.get().unwrap().as_ref().unwrap();
         for (b, (x, y)) in r1.blocks.iter().zip(&r2.blocks).enumerate() {
             assert!(Arc::ptr_eq(x, y), "body {b}: block rebuilt");

@@ -298,6 +298,7 @@ impl MachineModel {
             closed_form,
             full: OnceLock::new(),
             full_blocks: Default::default(),
+            full_symbolic: Default::default(),
         })
     }
 

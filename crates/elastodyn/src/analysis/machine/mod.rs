@@ -236,6 +236,9 @@ pub struct MachineModel {
     /// attachments they were built for: their body-frame block does not depend on the pose
     /// (only its rotation does, applied at assembly), so the next full pose reuses them.
     full_blocks: FullBlockCache,
+    /// The symbolic analysis of the last sparse (full reference) factor: the next pose's `K`
+    /// is factored on it where its pattern is the same (`Machine::factor_reusing`).
+    full_symbolic: std::sync::Mutex<Option<crate::solve::sparse::CholeskySymbolic>>,
     /// The reductions (recovery matrices read on demand) and, per body, its entry there with
     /// the settings it was reduced with.
     store: ReducedStore,

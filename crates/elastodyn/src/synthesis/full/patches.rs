@@ -466,7 +466,7 @@ pub(crate) fn congruence_pair(
         || (vec![usize::MAX; n], vec![0.0f64; n], vec![0.0f64; n], Vec::<usize>::new()),
         |(mark, acc_k, acc_m, touched), (c0, c1, r, a, b)| {
             let base = col_ptr[c0];
-            for col in c0..c1 {
+            for (col, &start) in (c0..c1).zip(&col_ptr[c0..c1]) {
                 touched.clear();
                 g.column(col, |i, wk, wm| {
                     if mark[i] != col {
@@ -479,8 +479,7 @@ pub(crate) fn congruence_pair(
                     acc_m[i] += wm;
                 });
                 touched.sort_unstable();
-                let p0 = col_ptr[col] - base;
-                for (p, &i) in (p0..).zip(touched.iter()) {
+                for (p, &i) in (start - base..).zip(touched.iter()) {
                     r[p] = i;
                     a[p] = acc_k[i];
                     b[p] = acc_m[i];
