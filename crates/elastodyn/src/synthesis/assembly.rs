@@ -435,13 +435,12 @@ pub fn assemble(
             constraint_rows.push(ConstraintRow { joint: c.name().to_string(), entries });
         }
         if let Some(k) = c.spring() {
-            // Every entry of the 6×6, zeros included: the sparse machine's pattern then does
-            // not depend on the spring's orientation at the pose (an entry zero in one frame
-            // is not in another), so a pose of the same machine can reuse the previous
-            // pose's symbolic factorization (`Machine::factor_reusing`).
             for i in 0..6 {
                 for j in 0..6 {
                     let v = k[i][j];
+                    if v == 0.0 {
+                        continue;
+                    }
                     for (x, y, sgn) in
                         [(&da, &da, 1.0), (&db, &db, 1.0), (&da, &db, -1.0), (&db, &da, -1.0)]
                     {

@@ -254,7 +254,8 @@ impl MachineModel {
             machine.factor()?
         } else {
             // The full reference: the previous pose's symbolic analysis where the pattern is
-            // the same (a machine without sliding attachments, or the same pose again).
+            // the same (the same pose again; a machine whose blocks and joint springs keep
+            // their patterns).
             let lock = || self.full_symbolic.lock().unwrap_or_else(|e| e.into_inner());
             let previous = lock().clone();
             let f = machine.factor_reusing(previous.as_ref())?;

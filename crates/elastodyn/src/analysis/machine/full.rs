@@ -230,8 +230,10 @@ mod tests {
 
     /// two_links (no sliding attachment) at two poses: the second full pose shares the
     /// first's blocks (the same allocation), which equal blocks built afresh for the second
-    /// pose's attachments entry for entry (same arithmetic); its `K` (same pattern) is
-    /// factored on the first pose's symbolic analysis; and its compliance and
+    /// pose's attachments entry for entry (same arithmetic); the first pose evaluated twice
+    /// factors its `K` the second time on the symbolic analysis kept from the first (the
+    /// second pose's pattern differs: a turned joint spring has other zero entries), with the
+    /// same eigenvalues; and the second pose's compliance and
     /// eigenvalues equal those of a fresh machine model evaluating that pose alone (fresh
     /// blocks, fresh analysis) to 1e-12 relative (the same computation; the bound allows the
     /// order of parallel sums).
@@ -246,10 +248,15 @@ mod tests {
         let turn = Pose::new([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], [0.0; 3]);
         let p2: Vec<Pose> = p1.iter().map(|p| turn.compose(p)).collect();
         let (r1, f1, _) = m.evaluate_full_with(&p1, 4).unwrap();
-        let (r2, f2, _) = m.evaluate_full_with(&p2, 4).unwrap();
-        // the second factor reused the first's symbolic analysis (the same pattern)
-        let (s1, s2) = (f1.symbolic().unwrap(), f2.symbolic().unwrap());
-        assert!(s1.same_analysis(s2), "symbolic analysis not reused");
+        // the first pose again: its K (the same pattern) factored on the symbolic analysis
+        // kept from the previous evaluation, with the same results (a fresh analysis of the
+        // same pattern gives the same ordering; 1e-12 for the order of parallel sums)
+        let (r3, f3, _) = m.evaluate_full_with(&p1, 4).unwrap();
+        assert!(f3.symbolic().unwrap().same_analysis(f1.symbolic().unwrap()), "not reused");
+        for (a, b) in r3.modes.eigenvalues.iter().zip(&r1.modes.eigenvalues) {
+            assert!((a / b - 1.0).abs() <= 1e-12, "eigenvalue {a} vs {b}");
+        }
+        let r2 = m.evaluate_full(&p2).unwrap();
         let full = m.full.get().unwrap().as_ref().unwrap();
         for (b, (x, y)) in r1.blocks.iter().zip(&r2.blocks).enumerate() {
             assert!(Arc::ptr_eq(x, y), "body {b}: block rebuilt");
