@@ -67,6 +67,13 @@
 //! condensed ICMS 33 s (30 iterations at 0.7 s, one 24-column solve each) with errors ≤ 1.5e-10;
 //! Surface CB 1404 + 15 = 1419 DOFs in 25 s (static modes 6.9 s, projection 11.8 s), errors
 //! 8e-4 … 1.7e-2 — condensed junctions cost no accuracy in these modes at 1/36 of the size.
+//!
+//! **Two cores.** Steps 4 and 5 of Craig–Bampton share only the factor of `k_ii` (read-only),
+//! so the static modes' `n_b`-column solve runs on a second thread beside the fixed-interface
+//! Lanczos iteration, whose block solves run on one thread (the iteration's own second thread,
+//! the Sturm check's `LDLᵀ`, starts only once its Ritz values have settled,
+//! [`crate::solve::lanczos`], "Early Sturm shift"). ICMS needs the static modes first and
+//! runs the steps one after the other. The result is the same bit for bit.
 
 pub mod craig_bampton;
 pub mod file;
@@ -86,7 +93,7 @@ use crate::fe::assembly::{assemble, AssemblyError, AssemblyParams};
 use crate::fe::Material;
 use crate::mesh::{Mesh, MeshError};
 use crate::small::mat3::{column, skew, sub};
-use crate::solve::lanczos::{lowest_eigenpairs_with_factor, EigenParams};
+use crate::solve::lanczos::{lowest_eigenpairs_with_factor_ref, EigenParams};
 use crate::solve::sparse::{Cholesky, SolveError};
 
 /// Errors of [`reduce`] and of the reduced component's methods.
@@ -542,42 +549,14 @@ pub fn reduce(
     info.nnz_factor = chol.nnz_factor();
     info.seconds_factor = t0.elapsed().as_secs_f64();
 
-    let t0 = Instant::now();
-    let t_g = craig_bampton::static_modes(&chol, &blocks)?;
-    info.seconds_static = t0.elapsed().as_secs_f64();
-
-    let t0 = Instant::now();
-    // `t_s`: the static part of the basis; `t_icms`: the ICMS modes kept as corrections.
-    let (t_s, t_icms) = match params.method {
-        ReductionMethod::CraigBampton => {
-            info.icms_converged = true;
-            (t_g, None)
+    // The p lowest fixed-interface modes: (k_ii − ω² m_ii) φ = 0 by shift-invert at σ = 0 with
+    // the factor of k_ii already computed for the static modes.
+    let fixed_modes = |chol: &Cholesky| -> Result<(Mat<f64>, Vec<f64>, f64), ReduceError> {
+        let t0 = Instant::now();
+        if p == 0 {
+            return Ok((Mat::<f64>::zeros(ni, 0), Vec::new(), 0.0));
         }
-        ReductionMethod::Icms | ReductionMethod::IcmsAugmented => {
-            let out = craig_bampton::icms(
-                &chol,
-                &blocks,
-                &t_g,
-                params.icms_tolerance,
-                params.icms_max_iterations,
-            )?;
-            info.icms_iterations = out.iterations;
-            info.icms_change = out.last_change;
-            info.icms_converged = out.converged;
-            if params.method == ReductionMethod::IcmsAugmented {
-                (t_g, Some(out.t_s))
-            } else {
-                (out.t_s, None)
-            }
-        }
-    };
-    info.seconds_icms = t0.elapsed().as_secs_f64();
-
-    let t0 = Instant::now();
-    let phi = if p > 0 {
-        // The fixed-interface problem (k_ii − ω² m_ii) φ = 0 is solved by shift-invert at
-        // σ = 0 with the factor of k_ii already computed for the static modes.
-        let eig = lowest_eigenpairs_with_factor(
+        let eig = lowest_eigenpairs_with_factor_ref(
             blocks.k_ii.as_ref(),
             blocks.m_ii.as_ref(),
             chol,
@@ -588,12 +567,58 @@ pub fn reduce(
             SolveError::NotPositiveDefinite { .. } => ReduceError::InteriorNotRestrained,
             other => ReduceError::Solve(other),
         })?;
-        info.fixed_interface_eigenvalues = eig.values.clone();
-        eig.vectors
-    } else {
-        Mat::<f64>::zeros(ni, 0)
+        Ok((eig.vectors, eig.values, t0.elapsed().as_secs_f64()))
     };
-    info.seconds_modes = t0.elapsed().as_secs_f64();
+    let static_modes = || -> Result<(Mat<f64>, f64), ReduceError> {
+        let t0 = Instant::now();
+        let t_g = craig_bampton::static_modes(&chol, &blocks)?;
+        Ok((t_g, t0.elapsed().as_secs_f64()))
+    };
+
+    // `t_s`: the static part of the basis; `t_icms`: the ICMS modes kept as corrections.
+    let (t_s, t_icms, phi) = match params.method {
+        ReductionMethod::CraigBampton => {
+            // The static modes' solve on a second thread beside the Lanczos iteration, whose
+            // block solves run on one thread (module documentation, "Two cores").
+            let (statics, modes) = std::thread::scope(|scope| {
+                let statics = scope.spawn(static_modes);
+                let modes = fixed_modes(&chol);
+                (statics.join().unwrap_or_else(|e| std::panic::resume_unwind(e)), modes)
+            });
+            let (t_g, seconds_static) = statics?;
+            let (phi, values, seconds_modes) = modes?;
+            info.seconds_static = seconds_static;
+            info.seconds_modes = seconds_modes;
+            info.fixed_interface_eigenvalues = values;
+            info.icms_converged = true;
+            (t_g, None, phi)
+        }
+        ReductionMethod::Icms | ReductionMethod::IcmsAugmented => {
+            let (t_g, seconds_static) = static_modes()?;
+            info.seconds_static = seconds_static;
+            let t0 = Instant::now();
+            let out = craig_bampton::icms(
+                &chol,
+                &blocks,
+                &t_g,
+                params.icms_tolerance,
+                params.icms_max_iterations,
+            )?;
+            info.icms_iterations = out.iterations;
+            info.icms_change = out.last_change;
+            info.icms_converged = out.converged;
+            info.seconds_icms = t0.elapsed().as_secs_f64();
+            let (phi, values, seconds_modes) = fixed_modes(&chol)?;
+            info.seconds_modes = seconds_modes;
+            info.fixed_interface_eigenvalues = values;
+            if params.method == ReductionMethod::IcmsAugmented {
+                (t_g, Some(out.t_s), phi)
+            } else {
+                (out.t_s, None, phi)
+            }
+        }
+    };
+    drop(chol);
 
     let t0 = Instant::now();
     let d = match &t_icms {

@@ -84,9 +84,17 @@
 //! Rayleigh–Ritz method), the factorization of `K − σ_e M` runs on a second thread while the
 //! iteration runs. Without such a shift, `σ_e` is placed as above (first relative gap
 //! `> 10⁻³` after the `count`-th value) as soon as the Ritz values have settled — the
-//! estimate of every wanted and guard pair within `√t` of the internal (Ritz-estimate)
-//! tolerance `t`, so their eigenvalue errors are `~ t` —, some block steps before the wanted
-//! pairs pass their test, and its factorization runs beside those steps. At convergence the
+//! estimate `‖B s_i‖` of every wanted and guard pair within [`EARLY_SETTLE`] `= 10⁻¹` of its
+//! `θ_i` —, several block steps before the wanted pairs pass their test, and its
+//! factorization runs on the second core beside those steps (the iteration's block solves
+//! run on one thread, so that core is otherwise idle but for the `M` products). Ritz values
+//! are upper bounds of the eigenvalues (Poincaré), so every wanted eigenvalue lies below a
+//! shift placed above the `count`-th Ritz value; an estimate of `10⁻¹ θ` bounds the Ritz
+//! value's error by about `10⁻² λ` (its square), small against the gaps over the guard pairs.
+//! Measured on bracket.msh (35,736 DOFs, 20 clamped modes; 40,497 DOFs, 15 fixed-interface
+//! modes): the factorization starts at block step 8 of 17 and 7 of 14, where the earlier
+//! threshold `√t = 10⁻³` waited for steps 11 and 10; on bracket_fine.msh (98,451 and
+//! 108,546 DOFs) at steps 8 of 16 and 6 of 14; every early count was accepted. At convergence the
 //! check passes with `σ_e` if every wanted pair lies below it, no computed value (guard pairs
 //! included) lies within `10⁻⁴ σ_e` of it, and the inertia equals the number of computed
 //! values below it; otherwise (a failed or mismatching early count) the check runs as above
@@ -227,6 +235,10 @@ pub struct EigenInfo {
     pub sturm_count: Option<usize>,
     /// The Sturm check shift `σ_c`.
     pub sturm_shift: Option<f64>,
+    /// When the check's count is the early one (module documentation, "Early Sturm shift"):
+    /// the block step at which its `LDLᵀ` started beside the iteration (0: a caller's shift,
+    /// from the start). `None`: the check ran after convergence.
+    pub sturm_started_at: Option<usize>,
     /// Seconds in symbolic + numeric factorizations.
     pub seconds_factor: f64,
     /// Seconds in the Lanczos iteration and residual checks.
@@ -792,6 +804,11 @@ pub fn max_count_within(n: usize, budget: usize) -> usize {
     lo
 }
 
+/// Relative Ritz estimate (`‖B s_i‖ / θ_i`) of every wanted and guard pair at which the Sturm
+/// check's shift is placed and its `LDLᵀ` started beside the iteration (module documentation,
+/// "Early Sturm shift").
+pub const EARLY_SETTLE: f64 = 0.1;
+
 /// Safety factor `c` of the round-off floor (module documentation, "Tolerance").
 pub const ROUNDOFF_FACTOR: f64 = 10.0;
 
@@ -987,6 +1004,7 @@ fn lowest_eigenpairs_impl<'a>(
     let mut seconds_sturm = 0.0;
     let mut sturm_retries = 0usize;
     let mut skip_checks = 0usize;
+    let mut sturm_started_at = None;
     // The early Sturm shift's LDLᵀ, on a second thread beside the iteration (module
     // documentation, "Early Sturm shift"); joined at the first Sturm check.
     let early_shift = params.early_sturm_shift.filter(|&s| params.sturm_check && s > sigma);
@@ -998,6 +1016,8 @@ fn lowest_eigenpairs_impl<'a>(
         };
         let mut early = early_shift.map(spawn);
         let mut early_started = early.is_some();
+        // Block step at which the early LDLᵀ started (0: before the iteration).
+        let mut early_step = early.as_ref().map(|_| 0usize);
         let result = loop {
             let exhausted = lz.cur == lz.p;
             if lz.p >= nev {
@@ -1012,12 +1032,13 @@ fn lowest_eigenpairs_impl<'a>(
                 // place is known, its LDLᵀ runs beside the remaining steps.
                 if !early_started && !ok && params.sturm_check {
                     let settled =
-                        (0..nev).all(|i| rz.estimate[i] <= tol_int.sqrt() * rz.theta[i].abs());
+                        (0..nev).all(|i| rz.estimate[i] <= EARLY_SETTLE * rz.theta[i].abs());
                     if settled {
                         let lam: Vec<f64> =
                             rz.theta[..nev].iter().map(|t| sigma + 1.0 / t).collect();
                         early = Some(spawn(sturm_shift_for(&lam, count, sigma, n).0));
                         early_started = true;
+                        early_step = Some(iterations);
                     }
                 }
                 if (ok && skip_checks == 0) || exhausted {
@@ -1044,6 +1065,7 @@ fn lowest_eigenpairs_impl<'a>(
                             if let Ok(ine) = ine {
                                 if clear && below >= count && ine.negative == below {
                                     seconds_sturm += t4.elapsed().as_secs_f64();
+                                    sturm_started_at = early_step;
                                     break Some((lam, phi, res, Some((ine.negative, sc))));
                                 }
                             }
@@ -1147,6 +1169,7 @@ fn lowest_eigenpairs_impl<'a>(
             nnz_factor: lz.chol.nnz_factor(),
             sturm_count,
             sturm_shift,
+            sturm_started_at,
             tolerance: tol_used,
             lambda_max,
             seconds_factor,
@@ -1401,6 +1424,29 @@ mod tests {
         let bad = EigenParams { early_sturm_shift: Some(f64::NAN), ..params(12) };
         let err = lowest_eigenpairs_with_factor_ref(k.as_ref(), m.as_ref(), &chol, 0.0, &bad);
         assert!(matches!(err, Err(SolveError::InvalidParameter { name: "early_sturm_shift", .. })));
+    }
+
+    /// The early Sturm shift placed by the iteration itself (module documentation, "Early
+    /// Sturm shift", no caller shift) on the fixed–free chain: its `LDLᵀ` starts at a block
+    /// step before the last, its count is accepted (12 below the shift, between the
+    /// closed-form `λ_12` and `λ_13`), and the pairs meet the closed form as in
+    /// `fixed_free_chain_closed_form`. The counts are exact integers.
+    #[test]
+    fn early_sturm_shift_placed_by_the_iteration() {
+        let (n, kk, mm) = (3000, 5.0e6, 2.0);
+        let (k, m) = fixed_free(n, kk, mm);
+        let exact = chain_fixed_free_eigs(n, kk, mm);
+        let p = EigenParams { block_size: 2, ..params(12) };
+        let e = lowest_eigenpairs(k.as_ref(), m.as_ref(), &p).unwrap();
+        let started = e.info.sturm_started_at.expect("early count used");
+        assert!(started > 0 && started < e.info.iterations, "{:?}", e.info);
+        assert_eq!(e.info.sturm_count, Some(12));
+        let sc = e.info.sturm_shift.unwrap();
+        assert!(sc > exact[11] && sc < exact[12], "{sc:e}");
+        for j in 0..12 {
+            let rel = (e.values[j] - exact[j]).abs() / exact[j];
+            assert!(rel < 2e-8, "λ_{j}: {} vs {} ({rel:e})", e.values[j], exact[j]);
+        }
     }
 
     /// The per-pair tightening after a failed check ("Internal tolerance"): a pair whose true
