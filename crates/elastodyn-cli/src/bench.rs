@@ -303,9 +303,11 @@ fn pose_bench(args: PoseBenchArgs) -> Result<ExitCode> {
         ModeStart::Cold => None,
         ModeStart::Warm => Some(machine.solve_pose([p[0] + step * scale, p[1], p[2]], d, None)?),
     };
-    let (mut kin, mut steps, n_dof) = pool.install(|| -> Result<_> {
+    let (mut kin, mut steps, n_dof, mut cpu) = pool.install(|| -> Result<_> {
         let mut kin = Vec::new();
         let mut steps: Vec<Steps> = vec![Default::default(); counts.len()];
+        // on-CPU seconds of this thread per evaluation (kinematics included), by count
+        let mut cpu: Vec<Vec<f64>> = vec![Vec::new(); counts.len()];
         let mut warm: Vec<WarmStart> = vec![WarmStart::new(); counts.len()];
         let mut n_dof = 0;
         for _ in 0..t.repeat.max(1) {
@@ -313,6 +315,7 @@ fn pose_bench(args: PoseBenchArgs) -> Result<ExitCode> {
             let poses = machine.solve_pose(p, d, None)?;
             kin.push(t0.elapsed().as_secs_f64());
             for (c, &count) in counts.iter().enumerate() {
+                let c0 = thread_cpu_seconds();
                 let r = match &neighbour {
                     None => machine.evaluate_modes(&poses, Shapes::Skip, count)?,
                     Some(q) => {
@@ -320,13 +323,17 @@ fn pose_bench(args: PoseBenchArgs) -> Result<ExitCode> {
                         machine.evaluate_warm(&poses, Shapes::Skip, count, &mut warm[c])?
                     }
                 };
+                if let (Some(a), Some(b)) = (c0, thread_cpu_seconds()) {
+                    let evaluations = if neighbour.is_some() { 2.0 } else { 1.0 };
+                    cpu[c].push((b - a) / evaluations + kin[kin.len() - 1]);
+                }
                 n_dof = r.n_dof;
                 for (step, &t) in steps[c].iter_mut().zip(&r.seconds) {
                     step.push(t);
                 }
             }
         }
-        Ok((kin, steps, n_dof))
+        Ok((kin, steps, n_dof, cpu))
     })?;
     let names = ["sliding blocks + joints", "assemble", "factor + 6 load cases", "modes"];
     println!(
@@ -361,6 +368,15 @@ fn pose_bench(args: PoseBenchArgs) -> Result<ExitCode> {
         print!(" {:>9.3}", 1e3 * t);
     }
     println!();
+    // Wall medians count the time a loaded machine gives to other processes; the thread's
+    // own on-CPU time does not (it still pays for caches shared with them).
+    if cpu.iter().all(|c| !c.is_empty()) {
+        print!("  {:<26} {:>9}", "on-CPU time, median", "");
+        for c in cpu.iter_mut() {
+            print!(" {:>9.3}", 1e3 * median(c));
+        }
+        println!();
+    }
     if map > 0 {
         let c = p.map(|x| x / scale);
         let (_, points) = crate::maps::Grid::in_disc(c[0], c[1], radius, map)?;
@@ -408,6 +424,14 @@ fn pose_bench(args: PoseBenchArgs) -> Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// This thread's time on a CPU so far (s), from `/proc/thread-self/schedstat` (nanoseconds,
+/// Linux); `None` elsewhere.
+fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(1e-9 * ns)
 }
 
 /// The 1-minute load average (`/proc/loadavg`), or "?".

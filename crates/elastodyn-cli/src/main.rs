@@ -26,6 +26,12 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+// mimalloc instead of the system allocator: a map's poses allocate and free several hundred
+// small matrices each on every thread, and glibc's malloc/free with its consolidation was
+// 10–15 % of a map's samples (BENCHMARKS.md, "Allocation, the mode solver's passes").
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     // Ctrl-C / SIGTERM: no half-written temporary file is left behind (the targets keep their
     // previous content); exit status 130 as a shell reports an interrupt.

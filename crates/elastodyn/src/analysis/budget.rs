@@ -377,7 +377,7 @@ impl MachineModel {
             })
             .collect();
         let masses = self.point_mass_terms();
-        let blocks: Vec<&BodyBlock> = result.blocks.iter().collect();
+        let blocks: Vec<&BodyBlock> = result.blocks.iter().map(|b| &**b).collect();
         let input = BudgetInput {
             machine: &result.machine,
             blocks: &blocks,

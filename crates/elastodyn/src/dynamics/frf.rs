@@ -131,7 +131,7 @@ pub fn hysteretic_matrix(
             }
         }
     }
-    let blocks: Vec<&BodyBlock> = result.blocks.iter().collect();
+    let blocks: Vec<&BodyBlock> = result.blocks.iter().map(|b| &**b).collect();
     let shifted = assemble(&blocks, &result.poses, &connections)?;
     Ok(Some(match (&*shifted.k, &*result.machine.k) {
         (MachineMatrix::Dense(a), MachineMatrix::Dense(b)) => MachineMatrix::Dense(a - b),

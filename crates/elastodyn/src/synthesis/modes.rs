@@ -9,7 +9,7 @@ use super::assembly::{Machine, MachineMatrix};
 use super::by_bodies::BodyFactor;
 use super::error::SynthesisError;
 use super::statics::MachineFactor;
-use crate::solve::block_krylov::{dense_lowest, lowest_from, BlockKrylovError};
+use crate::solve::block_krylov::{dense_lowest, lowest_in, BlockKrylovError, Workspace};
 use crate::solve::lanczos::{
     effective_tolerance, lowest_eigenpairs, lowest_eigenpairs_with_factor_ref, EigenParams,
 };
@@ -72,6 +72,8 @@ pub struct Modes {
 #[derive(Clone, Debug, Default)]
 pub struct WarmStart {
     vectors: Option<Mat<f64>>,
+    /// The mode solver's buffers, reused from pose to pose (the same bits as fresh ones).
+    workspace: Workspace,
 }
 
 impl WarmStart {
@@ -207,16 +209,22 @@ fn body_modes(
     n: usize,
     params: &ModeParams,
     start: Option<Mat<f64>>,
-    warm: Option<&mut WarmStart>,
+    mut warm: Option<&mut WarmStart>,
 ) -> Result<Modes, SynthesisError> {
     check_params(params, n)?;
     let start = start.filter(|s| s.nrows() == n).map(|s| f.from_global(s.as_ref()));
-    let (values, y, relative_residuals) = lowest_from(
+    let mut fresh = Workspace::default();
+    let ws = match warm.as_deref_mut() {
+        Some(w) => &mut w.workspace,
+        None => &mut fresh,
+    };
+    let (values, y, relative_residuals) = lowest_in(
         f,
         params.count,
         params.tolerance,
         params.max_basis.unwrap_or(n),
         start.as_ref().map(|s| s.as_ref()),
+        ws,
     )
     .map_err(krylov_error)?;
     let vectors = f.to_global(y.as_ref());

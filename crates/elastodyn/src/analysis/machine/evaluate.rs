@@ -1,7 +1,7 @@
 //! The reduced machine at a pose ([`MachineModel::evaluate`]): joint stiffnesses, blocks of the
 //! sliding bodies, assembly (Eq. 10–11, 15–20), tool-point compliance and the lowest modes.
 
-use std::borrow::Cow;
+use std::sync::Arc;
 use std::time::Instant;
 
 use faer::Mat;
@@ -111,6 +111,7 @@ impl MachineModel {
         if shapes == Shapes::Expand {
             self.prefetch_shapes();
         }
+        // A body's own block at this pose (sliding, or scaled); the others share the plan's.
         let mut owned: Vec<Option<BodyBlock>> = Vec::with_capacity(self.plans.len());
         for (b, plan) in self.plans.iter().enumerate() {
             let block = match &plan.sliding {
@@ -123,7 +124,10 @@ impl MachineModel {
             };
             owned.push(match scales {
                 Some(s) if !s.is_identity_for(b) => {
-                    let base = block.as_ref().or(plan.fixed.as_ref()).expect("a block per body");
+                    let base = block
+                        .as_ref()
+                        .or(plan.fixed.as_deref())
+                        .expect("a block per body");
                     Some(self.scale_body(b, base, s)?)
                 }
                 _ => block,
@@ -131,16 +135,19 @@ impl MachineModel {
         }
         let joints = self.posed_joints(poses, scales)?;
         let connections = self.connections_of(&joints)?;
-        let blocks: Vec<&BodyBlock> = self
+        let blocks: Vec<Arc<BodyBlock>> = self
             .plans
             .iter()
-            .zip(&owned)
-            .map(|(p, o)| o.as_ref().or(p.fixed.as_ref()).expect("a block per body"))
+            .zip(owned)
+            .map(|(p, o)| match o {
+                Some(b) => Arc::new(b),
+                None => Arc::clone(p.fixed.as_ref().expect("a block per body")),
+            })
             .collect();
         let t_blocks = t0.elapsed().as_secs_f64();
-        let (r, f) = self.solve(
+        let (r, f) = self.solve_blocks(
             poses,
-            &blocks,
+            blocks,
             &connections,
             t_blocks,
             ModeRequest {
@@ -198,29 +205,18 @@ impl MachineModel {
         out
     }
 
-    pub(super) fn solve(
-        &self,
-        poses: &[Pose],
-        blocks: &[&BodyBlock],
-        connections: &[Connection],
-        t_blocks: f64,
-        request: ModeRequest<'_>,
-    ) -> Result<(PoseResult, MachineFactor), MachineError> {
-        let blocks = blocks.iter().map(|&b| Cow::Borrowed(b)).collect();
-        self.solve_blocks(poses, blocks, connections, t_blocks, request)
-    }
-
-    /// [`Self::solve`] with blocks the result may take over (owned: the full reference's
-    /// sparse blocks, hundreds of megabytes, are moved into the result, not copied).
+    /// The machine of `owned` at `poses`: assembly, factor, tool compliance and modes. The
+    /// result takes the blocks over (shared: the full reference's sparse blocks, hundreds of
+    /// megabytes, and the fixed bodies' blocks are moved or shared, not copied).
     pub(super) fn solve_blocks(
         &self,
         poses: &[Pose],
-        owned: Vec<Cow<'_, BodyBlock>>,
+        owned: Vec<Arc<BodyBlock>>,
         connections: &[Connection],
         t_blocks: f64,
         request: ModeRequest<'_>,
     ) -> Result<(PoseResult, MachineFactor), MachineError> {
-        let refs: Vec<&BodyBlock> = owned.iter().map(|b| b.as_ref()).collect();
+        let refs: Vec<&BodyBlock> = owned.iter().map(|b| &**b).collect();
         let blocks = &refs[..];
         let ModeRequest { tolerance, count: modes, warm, early_sturm_shift } = request;
         let t0 = Instant::now();
@@ -259,7 +255,7 @@ impl MachineModel {
             machine,
             blocks: {
                 drop(refs);
-                owned.into_iter().map(Cow::into_owned).collect()
+                owned
             },
         };
         Ok((r, factor))

@@ -92,7 +92,7 @@ impl MachineModel {
         let t_blocks = t0.elapsed().as_secs_f64();
         let (r, f) = self.solve_blocks(
             poses,
-            blocks.into_iter().map(std::borrow::Cow::Owned).collect(),
+            blocks.into_iter().map(std::sync::Arc::new).collect(),
             &connections,
             t_blocks,
             super::evaluate::ModeRequest {

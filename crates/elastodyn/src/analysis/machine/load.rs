@@ -253,7 +253,7 @@ impl MachineModel {
                     };
                     let mut block = reduced_block(&rc, name, &points).map_err(|e| at(e.into()))?;
                     add_masses(&mut block, &plan.masses, &model.bodies[b].masses).map_err(at)?;
-                    plan.fixed = Some(block);
+                    plan.fixed = Some(Arc::new(block));
                 }
                 [s] => {
                     let junction = plan.attachments[*s].junction;

@@ -124,8 +124,8 @@ struct BodyPlan {
     attachments: Vec<Plan>,
     /// `(attachment, mass index)` for each point mass.
     masses: Vec<(usize, usize)>,
-    /// The block, when no attachment slides.
-    fixed: Option<BodyBlock>,
+    /// The block, when no attachment slides (shared with every pose's [`PoseResult::blocks`]).
+    fixed: Option<Arc<BodyBlock>>,
     /// The sliding attachment and its condensation.
     sliding: Option<(usize, Arc<SlidingCondensation>)>,
 }
@@ -200,8 +200,9 @@ pub struct PoseResult {
     pub seconds: [f64; 4],
     /// The assembled machine (for mode-shape output).
     pub machine: Machine,
-    /// The body blocks used (for mode-shape output).
-    pub blocks: Vec<BodyBlock>,
+    /// The body blocks used (for mode-shape output); a body without a sliding attachment
+    /// shares the machine's one block of it (no copy per pose).
+    pub blocks: Vec<Arc<BodyBlock>>,
 }
 
 /// One body's part of a mode shape: posed node coordinates and nodal displacements (global

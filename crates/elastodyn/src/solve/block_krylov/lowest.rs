@@ -117,6 +117,52 @@ pub fn lowest_from(
     max_basis: usize,
     start: Option<MatRef<'_, f64>>,
 ) -> Result<DenseModes, BlockKrylovError> {
+    lowest_in(pencil, count, tol, max_basis, start, &mut Workspace::default())
+}
+
+/// The buffers of [`lowest_from`] (the basis `V`, `A V`, `T = Vᵀ A V`, the Gram–Schmidt
+/// coefficients, a block, the Ritz vectors `A Y` and the residual products), kept between
+/// calls by [`lowest_in`] so that a map's poses on one thread do not allocate and zero them
+/// again for every pose. Every entry the iteration reads it has written in the same call, so
+/// the results do not depend on what a workspace held before (the test
+/// `workspace_reuse_gives_the_same_bits` checks it over a sequence of pencils).
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    v: Mat<f64>,
+    av: Mat<f64>,
+    t: Mat<f64>,
+    c: Mat<f64>,
+    x: Mat<f64>,
+    ay: Mat<f64>,
+    kphi: Mat<f64>,
+    mphi: Mat<f64>,
+}
+
+impl Default for Workspace {
+    fn default() -> Self {
+        let e = || Mat::zeros(0, 0);
+        Self { v: e(), av: e(), t: e(), c: e(), x: e(), ay: e(), kphi: e(), mphi: e() }
+    }
+}
+
+/// `m` as an `rows × cols` buffer at least (kept when it is large enough and has `rows`
+/// rows, else a new zero one): its entries are scratch.
+fn ensure(m: &mut Mat<f64>, rows: usize, cols: usize) {
+    if m.nrows() != rows || m.ncols() < cols {
+        *m = Mat::zeros(rows, cols);
+    }
+}
+
+/// [`lowest_from`] with its buffers in `ws` (kept for the next call; the same arithmetic on
+/// the same entries, so the same bits as a fresh workspace).
+pub fn lowest_in(
+    pencil: &impl CholeskyPencil,
+    count: usize,
+    tol: f64,
+    max_basis: usize,
+    start: Option<MatRef<'_, f64>>,
+    ws: &mut Workspace,
+) -> Result<DenseModes, BlockKrylovError> {
     let n = pencil.dim();
     let dmax = max_basis.clamp(count, n);
     let init = start.filter(|s| s.nrows() == n && s.ncols() > 0);
@@ -135,15 +181,20 @@ pub fn lowest_from(
     // basis, A V and T start at 8 blocks (the usual size at convergence) and grow by doubling
     // up to `dmax`: zeroing n × n buffers up front cost more than the iteration on small runs
     let start = (8 * b).min(dmax);
-    let mut v = Mat::<f64>::zeros(n, start + b);
-    let mut av = Mat::<f64>::zeros(n, start);
-    let mut t = Mat::<f64>::zeros(start, start);
-    let mut c = Mat::<f64>::zeros(dmax + b, b);
-    let mut x = Mat::<f64>::zeros(n, b);
+    let Workspace { v, av, t, c, x, ay, kphi, mphi } = ws;
+    ensure(v, n, start + b);
+    ensure(av, n, start);
+    if t.nrows() < start || t.ncols() < start {
+        *t = Mat::zeros(start, start);
+    }
+    ensure(c, dmax + b, b);
+    ensure(x, n, b);
+    for m in [&mut *ay, &mut *kphi, &mut *mphi] {
+        if m.nrows() != n || m.ncols() != count {
+            *m = Mat::zeros(n, count);
+        }
+    }
     let mut y = Mat::<f64>::zeros(n, count);
-    let mut ay = Mat::<f64>::zeros(n, count);
-    let mut kphi = Mat::<f64>::zeros(n, count);
-    let mut mphi = Mat::<f64>::zeros(n, count);
     for j in warm..b {
         for i in 0..n {
             v[(i, j)] = rng.next_centered();
@@ -177,6 +228,9 @@ pub fn lowest_from(
         if av.ncols() < have {
             let cols = have.max(2 * av.ncols()).min(dmax);
             av.resize_with(n, cols, |_, _| 0.0);
+        }
+        if t.ncols() < have {
+            let cols = have.max(2 * t.ncols()).min(dmax);
             t.resize_with(cols, cols, |_, _| 0.0);
         }
         {
@@ -343,6 +397,34 @@ mod tests {
         let p = DensePencil { k, m: &m, llt: &llt };
         let (l, _, res) = lowest_from(&p, count, 1e-8, n, start).expect("converges");
         (l, res)
+    }
+
+    /// One workspace reused over a sequence of pencils (other sizes, mode counts and starts
+    /// between them, as a map's poses and the bench's alternating counts) gives the same bits
+    /// as a fresh workspace for each: the reference is the same solver with nothing reused, and
+    /// the tolerance is zero because reuse must not change a single operation.
+    #[test]
+    fn workspace_reuse_gives_the_same_bits() {
+        let mut ws = Workspace::default();
+        let mut prev: Option<Mat<f64>> = None;
+        for (step, &(n, count, seed)) in
+            [(60, 4, 11), (60, 4, 12), (60, 10, 13), (40, 4, 14), (60, 4, 15), (60, 6, 16)]
+                .iter()
+                .enumerate()
+        {
+            let (k, _, _) = pencil(n, seed);
+            let m = Mat::<f64>::identity(n, n);
+            let llt = k.llt(faer::Side::Lower).expect("SPD");
+            let p = DensePencil { k: &k, m: &m, llt: &llt };
+            let start = prev.as_ref().filter(|s| s.nrows() == n);
+            let fresh = lowest_from(&p, count, 1e-8, n, start.map(|s| s.as_ref())).unwrap();
+            let reused =
+                lowest_in(&p, count, 1e-8, n, start.map(|s| s.as_ref()), &mut ws).unwrap();
+            assert_eq!(fresh.0, reused.0, "step {step}: eigenvalues");
+            assert_eq!(fresh.2, reused.2, "step {step}: residuals");
+            assert!(fresh.1 == reused.1, "step {step}: vectors");
+            prev = Some(reused.1);
+        }
     }
 
     /// Warm starts give the pencil's lowest eigenvalues as the cold start does, to the

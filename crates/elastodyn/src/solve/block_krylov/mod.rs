@@ -11,7 +11,8 @@ pub mod lowest;
 pub mod orthonormalise;
 
 pub use lowest::{
-    dense_lowest, lowest, lowest_from, DenseModes, WARM_RANDOM_COLUMNS, WARM_START_VECTORS,
+    dense_lowest, lowest, lowest_from, lowest_in, DenseModes, Workspace, WARM_RANDOM_COLUMNS,
+    WARM_START_VECTORS,
 };
 
 use faer::{MatMut, MatRef};
