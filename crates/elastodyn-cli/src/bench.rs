@@ -303,7 +303,7 @@ fn pose_bench(args: PoseBenchArgs) -> Result<ExitCode> {
         ModeStart::Cold => None,
         ModeStart::Warm => Some(machine.solve_pose([p[0] + step * scale, p[1], p[2]], d, None)?),
     };
-    let (mut kin, mut steps, n_dof, mut cpu) = pool.install(|| -> Result<_> {
+    let (mut kin, mut steps, n_dof, cpu) = pool.install(|| -> Result<_> {
         let mut kin = Vec::new();
         let mut steps: Vec<Steps> = vec![Default::default(); counts.len()];
         // on-CPU seconds of this thread per evaluation (kinematics included), by count
@@ -369,11 +369,13 @@ fn pose_bench(args: PoseBenchArgs) -> Result<ExitCode> {
     }
     println!();
     // Wall medians count the time a loaded machine gives to other processes; the thread's
-    // own on-CPU time does not (it still pays for caches shared with them).
+    // own on-CPU time does not (it still pays for caches shared with them). The kernel's
+    // counter moves at scheduler ticks and switches (a few ms), so the mean over the
+    // repetitions is the figure, not a median.
     if cpu.iter().all(|c| !c.is_empty()) {
-        print!("  {:<26} {:>9}", "on-CPU time, median", "");
-        for c in cpu.iter_mut() {
-            print!(" {:>9.3}", 1e3 * median(c));
+        print!("  {:<26} {:>9}", "on-CPU time, mean", "");
+        for c in &cpu {
+            print!(" {:>9.3}", 1e3 * c.iter().sum::<f64>() / c.len() as f64);
         }
         println!();
     }

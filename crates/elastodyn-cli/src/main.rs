@@ -26,9 +26,9 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-// mimalloc instead of the system allocator: a map's poses allocate and free several hundred
-// small matrices each on every thread, and glibc's malloc/free with its consolidation was
-// 10–15 % of a map's samples (BENCHMARKS.md, "Allocation, the mode solver's passes").
+// mimalloc instead of the system allocator: a pose allocates and frees several hundred small
+// matrices, and glibc's malloc/free with its consolidation was ≈ 15 % of a map's samples
+// (BENCHMARKS.md, "One pose and the map: allocation, shared blocks, the mode solver's block").
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 

@@ -124,10 +124,7 @@ impl MachineModel {
             };
             owned.push(match scales {
                 Some(s) if !s.is_identity_for(b) => {
-                    let base = block
-                        .as_ref()
-                        .or(plan.fixed.as_deref())
-                        .expect("a block per body");
+                    let base = block.as_ref().or(plan.fixed.as_deref()).expect("a block per body");
                     Some(self.scale_body(b, base, s)?)
                 }
                 _ => block,

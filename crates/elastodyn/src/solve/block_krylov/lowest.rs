@@ -418,8 +418,7 @@ mod tests {
             let p = DensePencil { k: &k, m: &m, llt: &llt };
             let start = prev.as_ref().filter(|s| s.nrows() == n);
             let fresh = lowest_from(&p, count, 1e-8, n, start.map(|s| s.as_ref())).unwrap();
-            let reused =
-                lowest_in(&p, count, 1e-8, n, start.map(|s| s.as_ref()), &mut ws).unwrap();
+            let reused = lowest_in(&p, count, 1e-8, n, start.map(|s| s.as_ref()), &mut ws).unwrap();
             assert_eq!(fresh.0, reused.0, "step {step}: eigenvalues");
             assert_eq!(fresh.2, reused.2, "step {step}: residuals");
             assert!(fresh.1 == reused.1, "step {step}: vectors");
