@@ -119,8 +119,15 @@ pub(crate) struct SpeedMap<'a> {
     used: Vec<usize>,
     /// One period of the reduced map, in order.
     ops: Vec<Op>,
+    /// For each step, its index among the steps in the cut (`usize::MAX` if free).
+    cut_slot: Vec<usize>,
+    /// The number of steps in the cut.
+    n_cut: usize,
     /// The last evaluated depth's dominant Ritz vector (empty before the first).
     warm: std::cell::RefCell<Vec<f64>>,
+    /// Buffers of the evaluations at this speed (step matrices, Krylov basis), allocated at
+    /// the first and reused.
+    scratch: std::cell::RefCell<Scratch>,
     /// The steps in the cut as polynomials in the depth ([`SpeedMap::prepare_scan`]; empty
     /// until then).
     poly: std::cell::OnceCell<Vec<Option<PolyStep>>>,
@@ -130,9 +137,9 @@ pub(crate) struct SpeedMap<'a> {
 enum Op {
     /// Store `x = Φ y` (the present state) as the new history sample in reduced slot `slot`.
     Record(usize),
-    /// Step `i` in the cut, the delayed samples `x_{i−m}` in slot `d0` and `x_{i−m+1}` in slot
-    /// `d1` (`None`: it is `x_0 = Φ y_0`).
-    Cut { i: usize, d0: usize, d1: Option<usize> },
+    /// The `c`-th step in the cut, the delayed samples `x_{i−m}` in slot `d0` and `x_{i−m+1}`
+    /// in slot `d1` (`None`: it is `x_0 = Φ y_0`).
+    Cut { c: usize, d0: usize, d1: Option<usize> },
     /// Free vibration over consecutive steps with no tooth in the cut and no sample recorded:
     /// the exact step per mode.
     Free(Vec<[[f64; 2]; 2]>),
@@ -208,6 +215,12 @@ impl<'a> SpeedMap<'a> {
         for (j, &k) in used.iter().enumerate() {
             slot[k] = j;
         }
+        let mut cut_slot = vec![usize::MAX; m];
+        let mut n_cut = 0;
+        for i in (0..m).filter(|&i| w[i].is_some()) {
+            cut_slot[i] = n_cut;
+            n_cut += 1;
+        }
         let mut ops = Vec::new();
         let mut pending = 0usize;
         let flush = |ops: &mut Vec<Op>, pending: &mut usize| {
@@ -229,7 +242,8 @@ impl<'a> SpeedMap<'a> {
             if w[i].is_some() {
                 flush(&mut ops, &mut pending);
                 let k1 = m - i - 1;
-                ops.push(Op::Cut { i, d0: slot[m - i], d1: (k1 > 0).then(|| slot[k1]) });
+                let c = cut_slot[i];
+                ops.push(Op::Cut { c, d0: slot[m - i], d1: (k1 > 0).then(|| slot[k1]) });
             } else {
                 pending += 1;
             }
@@ -244,7 +258,10 @@ impl<'a> SpeedMap<'a> {
             scale,
             used,
             ops,
+            cut_slot,
+            n_cut,
             warm: Default::default(),
+            scratch: Default::default(),
             poly: Default::default(),
         }
     }
@@ -263,52 +280,61 @@ impl<'a> SpeedMap<'a> {
     /// The step matrices at depth `a` (m), in the balanced state `y = (q_r, q̇_r / ω_r)`
     /// (the same multipliers; the step matrices' entries then scale with `ω Δt`, not `ω² Δt`,
     /// so that their exponential needs no squaring).
+    #[cfg(test)]
     pub(crate) fn at_depth(&self, a: f64) -> DepthMap<'_> {
+        let mut mats = StepMats::default();
+        self.fill(a, &mut mats, &mut None);
+        DepthMap { speed: self, mats }
+    }
+
+    /// The step matrices of [`SpeedMap::at_depth`] into `mats` (resized; `exp` the direct
+    /// exponential's buffers, made at the first use).
+    fn fill(&self, a: f64, mats: &mut StepMats, exp: &mut Option<StepExp>) {
         let nm = self.modal.omega.len();
         let n2 = 2 * nm;
+        let nn = n2 * n2;
         let phi = &self.modal.shapes;
         let h = self.dt;
-        let mut work = StepExp::new(n2);
-        let steps = self
-            .w
-            .iter()
-            .enumerate()
-            .map(|(i, w)| {
-                let w = (*w)?;
-                // B = a Φᵀ W (nm × 2), the present-state coupling −B Φ.
-                let mut b_q = vec![[0.0; 2]; nm];
-                for r in 0..nm {
-                    for c in 0..2 {
-                        b_q[r][c] = a * (phi[r][0] * w[0][c] + phi[r][1] * w[1][c]);
-                    }
+        mats.e.resize(self.n_cut * nn, 0.0);
+        mats.g1.resize(self.n_cut * n2, [0.0; 2]);
+        mats.g2.resize(self.n_cut * n2, [0.0; 2]);
+        let poly = self.poly.get();
+        for (i, w) in self.w.iter().enumerate() {
+            let Some(w) = w else { continue };
+            let c = self.cut_slot[i];
+            let e = &mut mats.e[c * nn..(c + 1) * nn];
+            let g1 = &mut mats.g1[c * n2..(c + 1) * n2];
+            let g2 = &mut mats.g2[c * n2..(c + 1) * n2];
+            if let Some(ps) = poly.and_then(|v| v[i].as_ref()) {
+                if a <= ps.a_cap {
+                    ps.at(a, e, g1, g2);
+                    continue;
                 }
-                if let Some(ps) = self.poly.get().and_then(|v| v.get(i)).and_then(|p| p.as_ref()) {
-                    if a <= ps.a_cap {
-                        return Some(ps.at(a));
-                    }
+            }
+            let work = exp.get_or_insert_with(|| StepExp::new(n2));
+            // P = Ã Δt, Q = B̃ Δt in the balanced state; B = a Φᵀ W (nm × 2), the
+            // present-state coupling −B Φ.
+            let (p, q) = (&mut work.p, &mut work.q);
+            p.iter_mut().for_each(|v| *v = 0.0);
+            for r in 0..nm {
+                let b_q: [f64; 2] =
+                    std::array::from_fn(|c| a * (phi[r][0] * w[0][c] + phi[r][1] * w[1][c]));
+                let wr = self.modal.omega[r];
+                let sr = self.scale[r];
+                p[r * n2 + nm + r] = sr * h;
+                p[(nm + r) * n2 + r] = -wr * wr / sr * h;
+                p[(nm + r) * n2 + nm + r] = -2.0 * self.modal.zeta[r] * wr * h;
+                for s in 0..nm {
+                    let k = b_q[0] * phi[s][0] + b_q[1] * phi[s][1];
+                    p[(nm + r) * n2 + s] -= k / sr * h;
                 }
-                // P = Ã Δt, Q = B̃ Δt in the balanced state.
-                let (p, q) = (&mut work.p, &mut work.q);
-                p.iter_mut().for_each(|v| *v = 0.0);
-                for r in 0..nm {
-                    let wr = self.modal.omega[r];
-                    let sr = self.scale[r];
-                    p[r * n2 + nm + r] = sr * h;
-                    p[(nm + r) * n2 + r] = -wr * wr / sr * h;
-                    p[(nm + r) * n2 + nm + r] = -2.0 * self.modal.zeta[r] * wr * h;
-                    for s in 0..nm {
-                        let k = b_q[r][0] * phi[s][0] + b_q[r][1] * phi[s][1];
-                        p[(nm + r) * n2 + s] -= k / sr * h;
-                    }
-                    for c in 0..2 {
-                        q[r][c] = 0.0;
-                        q[nm + r][c] = b_q[r][c] / sr * h;
-                    }
+                for c in 0..2 {
+                    q[r][c] = 0.0;
+                    q[nm + r][c] = b_q[c] / sr * h;
                 }
-                Some(work.run())
-            })
-            .collect();
-        DepthMap { speed: self, steps }
+            }
+            work.run(e, g1, g2);
+        }
     }
 
     /// The steps in the cut that [`SpeedMap::prepare_scan`] made polynomials (for checks).
@@ -482,18 +508,16 @@ impl PolyStep {
         Some(PolyStep { n, a_cap, e, f1, f2 })
     }
 
-    /// The step at depth `a` (`≤ a_cap`), by Horner's rule in `a`.
-    fn at(&self, a: f64) -> CutStep {
+    /// The step at depth `a` (`≤ a_cap`), by Horner's rule in `a`, into `e`, `g1`, `g2`.
+    fn at(&self, a: f64, e: &mut [f64], g1: &mut [[f64; 2]], g2: &mut [[f64; 2]]) {
         let n = self.n;
         let d = self.e.len() - 1;
-        let mut e = self.e[d].clone();
+        e.copy_from_slice(&self.e[d]);
         for j in (0..d).rev() {
             for (o, x) in e.iter_mut().zip(&self.e[j]) {
                 *o = *o * a + x;
             }
         }
-        let mut g1 = vec![[0.0; 2]; n];
-        let mut g2 = vec![[0.0; 2]; n];
         for i in 0..n {
             for c in 0..2 {
                 let (mut v1, mut v2) = (0.0, 0.0);
@@ -507,7 +531,6 @@ impl PolyStep {
                 g2[i][c] = f2;
             }
         }
-        CutStep { e, g1, g2 }
     }
 }
 
@@ -528,6 +551,8 @@ struct StepExp {
     powers: Vec<Vec<f64>>,
     tq: Vec<[f64; 2]>,
     next: Vec<[f64; 2]>,
+    f1: Vec<[f64; 2]>,
+    f2: Vec<[f64; 2]>,
 }
 
 impl StepExp {
@@ -547,15 +572,17 @@ impl StepExp {
             powers: Vec::new(),
             tq: vec![[0.0; 2]; n],
             next: vec![[0.0; 2]; n],
+            f1: vec![[0.0; 2]; n],
+            f2: vec![[0.0; 2]; n],
         }
     }
 
-    fn run(&mut self) -> CutStep {
+    /// The step into `e` (`n × n`), `g1 = F1 − F2`, `g2 = F2`.
+    fn run(&mut self, e: &mut [f64], g1: &mut [[f64; 2]], g2: &mut [[f64; 2]]) {
         let n = self.n;
-        let mut step =
-            CutStep { e: vec![0.0; n * n], g1: vec![[0.0; 2]; n], g2: vec![[0.0; 2]; n] };
         let nu = Expm::norm1(n, &self.p);
-        let (f1, f2) = if nu <= 0.5 {
+        let (f1, f2) = (&mut self.f1, &mut self.f2);
+        if nu <= 0.5 {
             // Degree d of the truncated series: the first neglected term's bound
             // ν^{d+1}/(d+1)! below 1e-16 (d ≤ 13 at ν = 1/2; 7 at ν = 0.1).
             let mut d = 1usize;
@@ -598,19 +625,18 @@ impl StepExp {
                     }
                 }
             };
-            step.e.iter_mut().for_each(|v| *v = 0.0);
-            block(blocks, &mut step.e);
+            e.iter_mut().for_each(|v| *v = 0.0);
+            block(blocks, e);
             for j in (0..blocks).rev() {
-                Expm::mul(n, &step.e, &powers[s], &mut self.tmp);
-                step.e.copy_from_slice(&self.tmp);
-                block(j, &mut step.e);
+                Expm::mul(n, e, &powers[s], &mut self.tmp);
+                e.copy_from_slice(&self.tmp);
+                block(j, e);
             }
             // F1 = Σ P^j Q / (j+1)!, F2 = Σ P^j Q / (j+2)! (two columns: matrix–vector
             // products), to the same degree.
             let (tq, next) = (&mut self.tq, &mut self.next);
             tq.copy_from_slice(&self.q); // P^j Q
-            let mut f1 = vec![[0.0; 2]; n];
-            let mut f2 = vec![[0.0; 2]; n];
+            f1.iter_mut().chain(f2.iter_mut()).for_each(|v| *v = [0.0; 2]);
             for j in 0..=d {
                 let (c1, c2) = (coef[j] / (j + 1) as f64, coef[j] / ((j + 1) * (j + 2)) as f64);
                 for r in 0..n {
@@ -632,7 +658,6 @@ impl StepExp {
                 }
                 std::mem::swap(tq, next);
             }
-            (f1, f2)
         } else {
             let big = n + 4;
             let x = &mut self.aug.x;
@@ -648,32 +673,30 @@ impl StepExp {
             for c in 0..2 {
                 x[(n + c) * big + n + 2 + c] = 1.0;
             }
-            let e = self.aug.run();
-            let mut f1 = vec![[0.0; 2]; n];
-            let mut f2 = vec![[0.0; 2]; n];
+            let x = self.aug.run();
             for r in 0..n {
                 for c in 0..n {
-                    step.e[r * n + c] = e[r * big + c];
+                    e[r * n + c] = x[r * big + c];
                 }
                 for c in 0..2 {
-                    f1[r][c] = e[r * big + n + c];
-                    f2[r][c] = e[r * big + n + 2 + c];
+                    f1[r][c] = x[r * big + n + c];
+                    f2[r][c] = x[r * big + n + 2 + c];
                 }
             }
-            (f1, f2)
-        };
+        }
         for r in 0..n {
             for c in 0..2 {
-                step.g1[r][c] = f1[r][c] - f2[r][c];
-                step.g2[r][c] = f2[r][c];
+                g1[r][c] = f1[r][c] - f2[r][c];
+                g2[r][c] = f2[r][c];
             }
         }
-        step
     }
 }
 
-/// One step in the cut: `y ← E y + G1 x_{i−m} + G2 x_{i−m+1}`.
-struct CutStep {
+/// The steps in the cut at one depth, the `c`-th `y ← E y + G1 x_{i−m} + G2 x_{i−m+1}`:
+/// `E` at `e[c n² ..]` (row-major), `G1`, `G2` at `g1[c n ..]`, `g2[c n ..]` (`n` = 2 × modes).
+#[derive(Default)]
+struct StepMats {
     e: Vec<f64>,
     g1: Vec<[f64; 2]>,
     g2: Vec<[f64; 2]>,
@@ -682,7 +705,7 @@ struct CutStep {
 /// The period map at one speed and depth, applied to vectors.
 pub(crate) struct DepthMap<'a> {
     speed: &'a SpeedMap<'a>,
-    steps: Vec<Option<CutStep>>,
+    mats: StepMats,
 }
 
 impl DepthMap<'_> {
@@ -722,18 +745,20 @@ impl DepthMap<'_> {
                         y[nm + r] = f[1][0] * q + f[1][1] * v;
                     }
                 }
-                Op::Cut { i, d0, d1 } => {
-                    let s = self.steps[*i].as_ref().expect("a cut step has its matrices");
+                Op::Cut { c, d0, d1 } => {
+                    let e = &self.mats.e[c * n2 * n2..(c + 1) * n2 * n2];
+                    let g1 = &self.mats.g1[c * n2..(c + 1) * n2];
+                    let g2 = &self.mats.g2[c * n2..(c + 1) * n2];
                     let d0 = hist(*d0);
                     let d1 = d1.map_or(x0, hist);
                     for r in 0..n2 {
-                        let row = &s.e[r * n2..(r + 1) * n2];
+                        let row = &e[r * n2..(r + 1) * n2];
                         let mut v = 0.0;
                         for c in 0..n2 {
                             v += row[c] * y[c];
                         }
-                        v += s.g1[r][0] * d0[0] + s.g1[r][1] * d0[1];
-                        v += s.g2[r][0] * d1[0] + s.g2[r][1] * d1[1];
+                        v += g1[r][0] * d0[0] + g1[r][1] * d0[1];
+                        v += g2[r][0] * d1[0] + g2[r][1] * d1[1];
                         t[r] = v;
                     }
                     y.copy_from_slice(&t[..n2]);
@@ -770,23 +795,25 @@ impl DepthMap<'_> {
                 }
                 x[m + i] = xi;
                 let mut t = vec![0.0; n2];
-                match &self.steps[i] {
-                    None => {
+                match self.speed.cut_slot[i] {
+                    usize::MAX => {
                         for r in 0..nm {
                             let f = &self.speed.free[r];
                             t[r] = f[0][0] * y[r] + f[0][1] * y[nm + r];
                             t[nm + r] = f[1][0] * y[r] + f[1][1] * y[nm + r];
                         }
                     }
-                    Some(s) => {
+                    cs => {
                         let (d0, d1) = (x[i], x[i + 1]);
+                        let e = &self.mats.e[cs * n2 * n2..(cs + 1) * n2 * n2];
+                        let (g1, g2) = (&self.mats.g1[cs * n2..], &self.mats.g2[cs * n2..]);
                         for r in 0..n2 {
                             let mut v = 0.0;
                             for c in 0..n2 {
-                                v += s.e[r * n2 + c] * y[c];
+                                v += e[r * n2 + c] * y[c];
                             }
-                            v += s.g1[r][0] * d0[0] + s.g1[r][1] * d0[1];
-                            v += s.g2[r][0] * d1[0] + s.g2[r][1] * d1[1];
+                            v += g1[r][0] * d0[0] + g1[r][1] * d0[1];
+                            v += g2[r][0] * d1[0] + g2[r][1] * d1[1];
                             t[r] = v;
                         }
                     }
@@ -809,24 +836,29 @@ impl DepthMap<'_> {
     /// residual checked (module docs).
     #[cfg(test)]
     pub(crate) fn dominant_multiplier(&self, rpm: f64) -> Result<c64, DynamicsError> {
-        self.dominant(rpm, None).map(|(mu, _)| mu)
+        self.dominant(rpm, None, &mut Krylov::default())
     }
 
-    /// [`DepthMap::dominant_multiplier`] and its Ritz vector (real and imaginary parts added,
-    /// unit norm), the Arnoldi process started from `warm` (a neighbouring depth's vector)
-    /// mixed with the fixed pseudo-random vector if given.
-    fn dominant(&self, rpm: f64, warm: Option<&[f64]>) -> Result<(c64, Vec<f64>), DynamicsError> {
+    /// [`DepthMap::dominant_multiplier`]; its Ritz vector (real and imaginary parts added,
+    /// unit norm) left in `kr.u`; the Arnoldi process started from `warm` (a neighbouring
+    /// depth's vector) mixed with the fixed pseudo-random vector if given.
+    fn dominant(
+        &self,
+        rpm: f64,
+        warm: Option<&[f64]>,
+        kr: &mut Krylov,
+    ) -> Result<c64, DynamicsError> {
         let n = self.dim();
         // A warm start stops at its first passing check with fewer Krylov vectors: its
         // residual must be below 1e-11 (1 + |μ|) so that its value is as converged as a
         // random start's at 1e-9 (the boundaries then agree to 3e-10, measured); if it does
         // not get there, the random start.
         if let Some(w) = warm.filter(|w| w.len() == n) {
-            if let Some(found) = self.arnoldi(rpm, Some(w), 1e-11)? {
+            if let Some(found) = self.arnoldi(rpm, Some(w), 1e-11, kr)? {
                 return Ok(found);
             }
         }
-        self.arnoldi(rpm, None, 1e-9)?.ok_or_else(|| DynamicsError::Params {
+        self.arnoldi(rpm, None, 1e-9, kr)?.ok_or_else(|| DynamicsError::Params {
             name: "semi-discretization",
             reason: format!(
                 "the Floquet multipliers at {rpm} rpm did not converge (Arnoldi residual above \
@@ -843,61 +875,80 @@ impl DepthMap<'_> {
         rpm: f64,
         warm: Option<&[f64]>,
         tol: f64,
-    ) -> Result<Option<(c64, Vec<f64>)>, DynamicsError> {
+        kr: &mut Krylov,
+    ) -> Result<Option<c64>, DynamicsError> {
         let n = self.dim();
-        let mut ws = Workspace::new(self);
+        let n2 = 2 * self.speed.modal.omega.len();
         // Krylov vectors before the first check: from a random start enough for the dominant
-        // Ritz pair of the maps measured to converge (18–20 with 5 modes); from a warm start 8.
-        // Then a check every 4 more (from a warm start, 12–18 are needed on the TriMule and
-        // the benchmark tool): a failed check costs the small eigenproblem only, its residual
-        // comes from the Arnoldi relation (no application of the map).
-        let k0 =
-            n.min(if warm.is_some() { 8 } else { 16.max(4 * self.speed.modal.omega.len() + 8) });
-        // Orthonormal basis V (columns) and Hessenberg H, grown column by column.
-        let mut v: Vec<Vec<f64>> = Vec::with_capacity(k0 + 1);
-        let mut h: Vec<Vec<f64>> = Vec::new(); // h[j] = column j, length j + 2
-                                               // A fixed pseudo-random start (reproducible runs).
+        // Ritz pair of the maps measured to converge (18–20 with 5 modes); from a warm start
+        // four fewer than the previous warm start at this speed needed (at least 8; 12–18
+        // are needed on the TriMule and the benchmark tool), so that the first check usually
+        // fails at most once. Then a check every 4 more: a failed check costs the small
+        // eigenproblem only, its residual comes from the Arnoldi relation (no application of
+        // the map).
+        let k0 = n.min(if warm.is_some() {
+            kr.last_k.saturating_sub(4).max(8)
+        } else {
+            16.max(4 * self.speed.modal.omega.len() + 8)
+        });
+        // A fixed pseudo-random start (reproducible runs).
+        kr.v.clear();
+        kr.h.clear();
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut start: Vec<f64> = (0..n)
-            .map(|_| {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-            })
-            .collect();
-        let norm = start.iter().map(|x| x * x).sum::<f64>().sqrt();
-        start.iter_mut().for_each(|x| *x /= norm);
+        kr.v.extend((0..n).map(|_| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }));
+        let norm = dot(&kr.v, &kr.v).sqrt();
+        kr.v.iter_mut().for_each(|x| *x /= norm);
         if let Some(wv) = warm {
             // The random vector mixed in at a tenth keeps every eigen-direction in the
             // Krylov space (a multiplier that overtakes the previous dominant one is found).
             let eta = 0.1;
-            start.iter_mut().zip(wv).for_each(|(s, w)| *s = w + eta * *s);
-            let norm = start.iter().map(|x| x * x).sum::<f64>().sqrt();
-            start.iter_mut().for_each(|x| *x /= norm);
+            kr.v.iter_mut().zip(wv).for_each(|(s, w)| *s = w + eta * *s);
+            let norm = dot(&kr.v, &kr.v).sqrt();
+            kr.v.iter_mut().for_each(|x| *x /= norm);
         }
-        v.push(start);
-        let mut w = vec![0.0; n];
+        kr.w.resize(n, 0.0);
+        kr.y.resize(n2, 0.0);
+        kr.t.resize(n2, 0.0);
         let mut check_at = k0;
         let mut j = 0;
+        let mut h_max = 0.0f64;
         loop {
-            ws.apply(self, &v[j], &mut w);
-            let mut col = vec![0.0; j + 2];
-            // Modified Gram–Schmidt, twice (re-orthogonalisation).
-            for _ in 0..2 {
-                for (i, vi) in v.iter().enumerate() {
-                    let d = dot(vi, &w);
-                    col[i] += d;
-                    w.iter_mut().zip(vi).for_each(|(x, y)| *x -= d * y);
+            self.apply(&kr.v[j * n..(j + 1) * n], &mut kr.w, &mut kr.y, &mut kr.t);
+            // Column j of H (length j + 2) at j (j + 3) / 2.
+            let off = kr.h.len();
+            kr.h.resize(off + j + 2, 0.0);
+            // Modified Gram–Schmidt, and a second pass (re-orthogonalisation) where the
+            // first removed more than 1 − 1/√2 of the norm (Daniel, Gragg, Kaufman & Stewart,
+            // Math. Comp. 30, 1976; as in ARPACK): below that the first pass is orthogonal to
+            // round-off.
+            let norm0 = dot(&kr.w, &kr.w).sqrt();
+            let mut beta = norm0;
+            for pass in 0..2 {
+                for i in 0..=j {
+                    let vi = &kr.v[i * n..(i + 1) * n];
+                    let d = dot(vi, &kr.w);
+                    kr.h[off + i] += d;
+                    kr.w.iter_mut().zip(vi).for_each(|(x, y)| *x -= d * y);
+                }
+                beta = dot(&kr.w, &kr.w).sqrt();
+                if pass == 0 && beta > std::f64::consts::FRAC_1_SQRT_2 * norm0 {
+                    break;
                 }
             }
-            let beta = dot(&w, &w).sqrt();
-            col[j + 1] = beta;
-            h.push(col);
+            kr.h[off + j + 1] = beta;
+            h_max = kr.h[off..].iter().fold(h_max, |a, b| a.max(b.abs()));
             j += 1;
-            let breakdown = beta <= 1e-13 * h.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs()));
+            let breakdown = beta <= 1e-13 * h_max;
             if j == check_at || j == n || breakdown {
-                if let Some(found) = self.ritz_check(&v, &h, j, beta, &mut ws, rpm, tol)? {
+                if let Some(found) = self.ritz_check(j, beta, kr, rpm, tol)? {
+                    if warm.is_some() {
+                        kr.last_k = j;
+                    }
                     return Ok(Some(found));
                 }
                 if j == n || breakdown {
@@ -905,37 +956,40 @@ impl DepthMap<'_> {
                 }
                 check_at = (check_at + 4).min(n);
             }
-            let next: Vec<f64> = w.iter().map(|x| x / beta).collect();
-            v.push(next);
+            let inv = 1.0 / beta;
+            let Krylov { v, w, .. } = kr;
+            v.extend(w.iter().map(|x| x * inv));
         }
     }
 
     /// The largest-modulus Ritz value of the `k`-step Arnoldi factorisation `A V = V H +
-    /// β v_{k+1} e_kᵀ`, if its Ritz vector's residual is below tolerance: first from the
-    /// relation, `‖(A − μ) V s‖² = ‖(H − μ) s‖² + β² |s_k|²` (`V` orthonormal, `v_{k+1} ⟂ V`;
-    /// no application of the map), and only if that passes, the true residual
-    /// `‖A u − μ u‖` of the pair returned (two applications).
-    #[allow(clippy::too_many_arguments)]
+    /// β v_{k+1} e_kᵀ` (in `kr`), if its Ritz vector's residual is below tolerance: first
+    /// from the relation, `‖(A − μ) V s‖² = ‖(H − μ) s‖² + β² |s_k|²` (`V` orthonormal,
+    /// `v_{k+1} ⟂ V`; no application of the map), and only if that passes, the true residual
+    /// `‖A u − μ u‖` of the pair returned (two applications); the Ritz vector then in `kr.u`.
     fn ritz_check(
         &self,
-        v: &[Vec<f64>],
-        h: &[Vec<f64>],
         k: usize,
         beta: f64,
-        ws: &mut Workspace,
+        kr: &mut Krylov,
         rpm: f64,
         tol: f64,
-    ) -> Result<Option<(c64, Vec<f64>)>, DynamicsError> {
+    ) -> Result<Option<c64>, DynamicsError> {
         let n = self.dim();
-        // H_k row-major (h[j] is column j).
-        let mut hk = vec![0.0; k * k];
-        for (j, col) in h.iter().enumerate().take(k) {
-            for (i, &x) in col.iter().enumerate().take(k) {
-                hk[i * k + j] = x;
+        // H_k row-major (column j packed at j (j + 3) / 2).
+        let hk = &mut kr.hk;
+        hk.clear();
+        hk.resize(k * k, 0.0);
+        for j in 0..k {
+            let off = j * (j + 3) / 2;
+            for i in 0..(j + 2).min(k) {
+                hk[i * k + j] = kr.h[off + i];
             }
         }
+        kr.qr.clear();
+        kr.qr.extend_from_slice(hk);
         let values =
-            hessenberg_eigenvalues(&mut hk.clone(), k).ok_or_else(|| DynamicsError::Params {
+            hessenberg_eigenvalues(&mut kr.qr, k).ok_or_else(|| DynamicsError::Params {
                 name: "semi-discretization",
                 reason: format!("eigenvalues of the Arnoldi matrix did not converge at {rpm} rpm"),
             })?;
@@ -946,9 +1000,11 @@ impl DepthMap<'_> {
         // Its eigenvector s of H by inverse iteration (two solves of (H − μ') s = s_prev,
         // μ' = μ shifted by 1e-10 relative so that the system is regular).
         let shift = mu + c64::new(1e-10 * (1.0 + mu.norm()), 1e-10 * (1.0 + mu.norm()));
-        let mut sv: Vec<c64> = (0..k).map(|i| c64::new(1.0 + 0.1 * i as f64, 0.0)).collect();
+        let sv = &mut kr.sv;
+        sv.clear();
+        sv.extend((0..k).map(|i| c64::new(1.0 + 0.1 * i as f64, 0.0)));
         for _ in 0..2 {
-            sv = solve_shifted(&hk, shift, &sv);
+            solve_shifted(hk, shift, sv, &mut kr.lu);
             let norm = sv.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
             if !(norm.is_finite() && norm > 0.0) {
                 return Ok(None);
@@ -968,19 +1024,24 @@ impl DepthMap<'_> {
             return Ok(None);
         }
         // Ritz vector V s (real and imaginary parts) and its residual.
-        let mut re = vec![0.0; n];
-        let mut im = vec![0.0; n];
+        let (re, im) = (&mut kr.re, &mut kr.im);
+        re.clear();
+        re.resize(n, 0.0);
+        im.clear();
+        im.resize(n, 0.0);
         for jj in 0..k {
             let c = sv[jj];
+            let vj = &kr.v[jj * n..(jj + 1) * n];
             for i in 0..n {
-                re[i] += v[jj][i] * c.re;
-                im[i] += v[jj][i] * c.im;
+                re[i] += vj[i] * c.re;
+                im[i] += vj[i] * c.im;
             }
         }
-        let mut are = vec![0.0; n];
-        let mut aim = vec![0.0; n];
-        ws.apply(self, &re, &mut are);
-        ws.apply(self, &im, &mut aim);
+        kr.are.resize(n, 0.0);
+        kr.aim.resize(n, 0.0);
+        self.apply(re, &mut kr.are, &mut kr.y, &mut kr.t);
+        self.apply(im, &mut kr.aim, &mut kr.y, &mut kr.t);
+        let (are, aim) = (&kr.are, &kr.aim);
         let mut r2 = 0.0;
         let mut u2 = 0.0;
         for i in 0..n {
@@ -994,10 +1055,12 @@ impl DepthMap<'_> {
         if residual > tol * (1.0 + mu.norm()) {
             return Ok(None);
         }
-        re.iter_mut().zip(&im).for_each(|(r, i)| *r += i);
-        let norm = re.iter().map(|x| x * x).sum::<f64>().sqrt();
-        re.iter_mut().for_each(|x| *x /= norm);
-        Ok(Some((mu, re)))
+        let u = &mut kr.u;
+        u.clear();
+        u.extend(re.iter().zip(im.iter()).map(|(r, i)| r + i));
+        let norm = dot(u, u).sqrt();
+        u.iter_mut().for_each(|x| *x /= norm);
+        Ok(Some(mu))
     }
 }
 
@@ -1143,13 +1206,13 @@ pub(crate) fn hessenberg_eigenvalues(h: &mut [f64], k: usize) -> Option<Vec<c64>
     Some(out)
 }
 
-/// `(H − μ I)⁻¹ b` by Gaussian elimination with partial pivoting (a small dense `H`).
-fn solve_shifted(h: &[f64], mu: c64, b: &[c64]) -> Vec<c64> {
-    let k = b.len();
+/// `x ← (H − μ I)⁻¹ x` by Gaussian elimination with partial pivoting (a small dense `H`;
+/// `a` its buffer).
+fn solve_shifted(h: &[f64], mu: c64, x: &mut [c64], a: &mut Vec<c64>) {
+    let k = x.len();
     let zero = c64::new(0.0, 0.0);
-    let mut a: Vec<c64> =
-        (0..k * k).map(|i| c64::new(h[i], 0.0) - if i / k == i % k { mu } else { zero }).collect();
-    let mut x = b.to_vec();
+    a.clear();
+    a.extend((0..k * k).map(|i| c64::new(h[i], 0.0) - if i / k == i % k { mu } else { zero }));
     for col in 0..k {
         let piv = (col..k)
             .max_by(|&i, &j| a[i * k + col].norm_sqr().total_cmp(&a[j * k + col].norm_sqr()))
@@ -1185,24 +1248,39 @@ fn solve_shifted(h: &[f64], mu: c64, b: &[c64]) -> Vec<c64> {
         let d = a[r * k + r];
         x[r] = if d == zero { zero } else { v / d };
     }
-    x
 }
 
-/// Scratch for [`DepthMap::apply`].
-struct Workspace {
+/// The buffers of one speed's evaluations ([`multiplier`]).
+#[derive(Default)]
+struct Scratch {
+    mats: StepMats,
+    exp: Option<StepExp>,
+    krylov: Krylov,
+}
+
+/// The Arnoldi process' buffers ([`DepthMap::arnoldi`]).
+#[derive(Default)]
+struct Krylov {
+    /// The basis, `v_j` at `v[j n ..]`.
+    v: Vec<f64>,
+    /// The Hessenberg matrix by columns, column `j` (length `j + 2`) at `j (j + 3) / 2`.
+    h: Vec<f64>,
+    w: Vec<f64>,
+    /// Scratch of [`DepthMap::apply`].
     y: Vec<f64>,
     t: Vec<f64>,
-}
-
-impl Workspace {
-    fn new(map: &DepthMap) -> Self {
-        let n2 = 2 * map.speed.modal.omega.len();
-        Workspace { y: vec![0.0; n2], t: vec![0.0; n2] }
-    }
-
-    fn apply(&mut self, map: &DepthMap, z: &[f64], out: &mut [f64]) {
-        map.apply(z, out, &mut self.y, &mut self.t);
-    }
+    hk: Vec<f64>,
+    qr: Vec<f64>,
+    lu: Vec<c64>,
+    sv: Vec<c64>,
+    re: Vec<f64>,
+    im: Vec<f64>,
+    are: Vec<f64>,
+    aim: Vec<f64>,
+    /// The last converged Ritz vector.
+    u: Vec<f64>,
+    /// The Krylov vectors the last warm start converged with (0: none yet).
+    last_k: usize,
 }
 
 /// `exp(X)` of a small dense matrix (row-major) by scaling and squaring with a Taylor series
@@ -1283,10 +1361,17 @@ impl Expm {
 
 /// Spectral radius and dominant multiplier at depth `a`.
 pub(crate) fn multiplier(speed: &SpeedMap, a: f64, rpm: f64) -> Result<c64, DynamicsError> {
+    let mut scratch = speed.scratch.borrow_mut();
+    let Scratch { mats, exp, krylov } = &mut *scratch;
+    let mut map = DepthMap { speed, mats: std::mem::take(mats) };
+    speed.fill(a, &mut map.mats, exp);
     let mut warm = speed.warm.borrow_mut();
     let start = (!warm.is_empty()).then_some(&warm[..]);
-    let (mu, vec) = speed.at_depth(a).dominant(rpm, start)?;
-    *warm = vec;
+    let found = map.dominant(rpm, start, krylov);
+    *mats = map.mats;
+    let mu = found?;
+    warm.clear();
+    warm.extend_from_slice(&krylov.u);
     Ok(mu)
 }
 
