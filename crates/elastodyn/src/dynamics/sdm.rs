@@ -32,12 +32,17 @@
 //! speed (and along a continuation in speed) start from the previous evaluation's dominant
 //! Ritz vector mixed with a fixed pseudo-random vector at a tenth (so that a multiplier
 //! overtaking the previous dominant one is in the Krylov space), accepted at `1e-11 (1 + |μ|)`:
-//! 12–18 Krylov vectors where a random start needs 18–28.
+//! 12–18 Krylov vectors where a random start needs 18–28; its first check four vectors before
+//! the count the previous warm start at the speed converged with. The Gram–Schmidt step takes
+//! a second pass only where the first removed more than `1 − 1/√2` of the vector's norm; the
+//! step matrices and the Krylov basis are buffers of the speed, allocated at its first
+//! evaluation.
 //!
 //! In a full scan of the depths at one speed (many depths, one [`SpeedMap`]) each step in the
 //! cut is a polynomial in the depth ([`SpeedMap::prepare_scan`]): the step exponential's
 //! truncated Taylor series expanded in `a` once per speed, so that a depth costs sums of
-//! matrices (`O(d n²)`) instead of their products (`O(n³)` each).
+//! matrices (`O(d n²)`) instead of their products (`O(n³)` each); at the low depths of the scan
+//! the highest terms, below 1e-17 of the largest, are not summed.
 //!
 //! The boundary at a speed ([`boundaries`]): the stability is evaluated on a geometric grid of
 //! depths, each change between neighbours refined by secant steps on `ln ρ` over `ln a`, each
@@ -373,6 +378,10 @@ struct PolyStep {
     /// Coefficients of `a^{j+1}` of `F1` and `F2`, `j = 0 … d`.
     f1: Vec<Vec<[f64; 2]>>,
     f2: Vec<Vec<[f64; 2]>>,
+    /// The largest entry of each `E_j`, and of each pair `F1`, `F2` coefficients: at a depth
+    /// where the last terms `a^j E_j` are below 1e-17 of the largest, they are not summed.
+    e_max: Vec<f64>,
+    f_max: Vec<f64>,
 }
 
 impl PolyStep {
@@ -505,19 +514,38 @@ impl PolyStep {
             std::mem::swap(&mut t_prev, &mut t_next);
             std::mem::swap(&mut r_prev, &mut r_next);
         }
-        Some(PolyStep { n, a_cap, e, f1, f2 })
+        let largest = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let e_max = e.iter().map(|ej| largest(ej)).collect();
+        let f_max = f1
+            .iter()
+            .zip(&f2)
+            .map(|(a, b)| largest(a.as_flattened()).max(largest(b.as_flattened())))
+            .collect();
+        Some(PolyStep { n, a_cap, e, f1, f2, e_max, f_max })
     }
 
     /// The step at depth `a` (`≤ a_cap`), by Horner's rule in `a`, into `e`, `g1`, `g2`.
     fn at(&self, a: f64, e: &mut [f64], g1: &mut [[f64; 2]], g2: &mut [[f64; 2]]) {
         let n = self.n;
-        let d = self.e.len() - 1;
+        // The highest degree whose term is not below 1e-17 of the largest (the coefficients
+        // are those of the same series, each bounded by its terms).
+        let top = |max: &[f64], a0: f64| {
+            let (mut pw, mut terms) = (a0, [0.0f64; 24]);
+            for (t, m) in terms.iter_mut().zip(max) {
+                *t = pw * m;
+                pw *= a;
+            }
+            let big = terms.iter().fold(0.0f64, |x, &y| x.max(y));
+            (0..max.len()).rev().find(|&j| terms[j] > 1e-17 * big).unwrap_or(0)
+        };
+        let d = top(&self.e_max, 1.0);
         e.copy_from_slice(&self.e[d]);
         for j in (0..d).rev() {
             for (o, x) in e.iter_mut().zip(&self.e[j]) {
                 *o = *o * a + x;
             }
         }
+        let d = top(&self.f_max, a);
         for i in 0..n {
             for c in 0..2 {
                 let (mut v1, mut v2) = (0.0, 0.0);
@@ -881,11 +909,12 @@ impl DepthMap<'_> {
         let n2 = 2 * self.speed.modal.omega.len();
         // Krylov vectors before the first check: from a random start enough for the dominant
         // Ritz pair of the maps measured to converge (18–20 with 5 modes); from a warm start
-        // four fewer than the previous warm start at this speed needed (at least 8; 12–18
-        // are needed on the TriMule and the benchmark tool), so that the first check usually
-        // fails at most once. Then a check every 4 more: a failed check costs the small
-        // eigenproblem only, its residual comes from the Arnoldi relation (no application of
-        // the map).
+        // four fewer than the previous warm start at this speed converged with (at least 8;
+        // 12–18 are needed on the TriMule and the benchmark tool): a failed check costs the
+        // small eigenproblem, as much as about ten more Krylov vectors at these sizes. Then a
+        // check every 4 more (its residual from the Arnoldi relation first, no application of
+        // the map). The checks stay at 8, 12, 16, …: a pair accepted at another dimension
+        // differs in its last digits (about 1e-11 in the boundaries, measured).
         let k0 = n.min(if warm.is_some() {
             kr.last_k.saturating_sub(4).max(8)
         } else {

@@ -739,15 +739,28 @@ fn benchmark_chart_matches_an_independent_dde_reference() {
 /// 2019) Matlab implementation of the zeroth-order semi-discretization (Insperger & Stépán,
 /// IJNME 55, 2002) for this one-DOF tool, `Cutting/Stability/TimeDomain/SemiDis/Milling/
 /// OneDOFMilling.m` of the GitHub repository leekunhwee/Dynamics (commit e166f31), run
-/// unchanged but for its speeds, a 0.02 mm depth grid (0–10 mm) and the printout, with GNU
-/// Octave 7.3, at 40 and 80 steps per period; its critical depth is the linear interpolation of its spectral radius
-/// through 1 between the two grid depths around the first crossing (mm, slotting, down
-/// milling). Its values change by 13 %, 2.9 %, 1.3 % and 0.5 % from 40 to 80 steps, so two
-/// checks: this code's critical depth is within that change of the 80-step value (the bound
-/// of the 80-step error for a method converging at first order or faster), and within 1.5 %
-/// of the extrapolation for second-order convergence, `(4 a₈₀ − a₄₀)/3` (measured 1.0 %,
-/// 0.5 %, 0.4 %, 0.3 %; the tolerance is this code's own step error, up to 2 % on the steep
-/// flanks, `sdm_converges_with_the_steps`: 5000 rpm is on one).
+/// unchanged but for its immersion, speeds, steps per period, depth grid and the printout, with
+/// GNU Octave 7.3; its critical depth is the linear interpolation of its spectral radius
+/// through 1 between the two grid depths around the first crossing (mm, down milling).
+///
+/// **Slotting** (a/D = 1; 40 and 80 steps, a 0.02 mm grid over 0–10 mm): its values change by
+/// 13 %, 2.9 %, 1.3 % and 0.5 % from 40 to 80 steps, so two checks: this code's critical depth
+/// is within that change of the 80-step value (the bound of the 80-step error for a method
+/// converging at first order or faster), and within 1.5 % of the extrapolation for
+/// second-order convergence, `(4 a₈₀ − a₄₀)/3` (measured 1.0 %, 0.5 %, 0.4 %, 0.3 %; the
+/// tolerance is this code's own step error, up to 2 % on the steep flanks,
+/// `sdm_converges_with_the_steps`: 5000 rpm is on one).
+///
+/// **Low immersion** (a/D = 0.05, the flip lobes at 10000 and 15000 rpm and a Hopf lobe at
+/// 20000; 40 and 80 steps on the 0.02 mm grid over 0–10 mm, 160 steps on a 0.004–0.008 mm grid
+/// over ±3 % of the 80-step value, which is stable at its foot): the values are not monotone in
+/// the steps at 15000 rpm (the cut, 14 % of the period, holds 6–23 steps and its entry and exit
+/// fall inside steps), so no extrapolation; the 160-step value changes by at most 0.32 % from
+/// 80 steps (0.32 %, 0.15 %, 0.13 %), and by half or less of the 40-to-80 change, so its own
+/// error is about that. This code's critical depth is within 1 % of the 160-step value: that
+/// 0.32 %, this code's automatic-step error at low immersion (below 0.5 %,
+/// `sdm_converges_with_the_steps`) and the boundary's 1e-3 tolerance (measured 0.3 %, 0.5 %,
+/// 0.7 %).
 #[test]
 fn benchmark_matches_an_independent_public_code() {
     // (rpm, 40 steps, 80 steps) of the code above, mm.
@@ -776,5 +789,25 @@ fn benchmark_matches_an_independent_public_code() {
             (a - richardson).abs() <= 0.015 * richardson,
             "{rpm} rpm: {a} mm vs the extrapolation {richardson}"
         );
+    }
+    // a/D = 0.05: (rpm, 40, 80, 160 steps) of the code above, mm.
+    let reference = [
+        (10000.0, 4.137870, 4.103482, 4.090511),
+        (15000.0, 8.170591, 8.194978, 8.207164),
+        (20000.0, 2.311873, 2.301334, 2.298414),
+    ];
+    let (modal, cutting) = benchmark(0.05);
+    let p = LobeParams { rpm: (10000.0, 20000.0), points: 3, ..p };
+    let l = Lobes::compute(&modal, &cutting, &p).unwrap();
+    for (i, &(rpm, a40, a80, a160)) in reference.iter().enumerate() {
+        assert!((l.rpm[i] - rpm).abs() < 1e-9);
+        let a = l.depth_m[i] * 1e3;
+        println!(
+            "a/D 0.05, {rpm} rpm: {a:.4} mm ({:?}); public code {a40} / {a80} / {a160} (40 / 80 / \
+             160 steps), {:+.2} % from 160",
+            l.boundaries[i][0].kind,
+            100.0 * (a / a160 - 1.0)
+        );
+        assert!((a - a160).abs() <= 0.01 * a160, "{rpm} rpm: {a} mm vs {a160} (160 steps)");
     }
 }
