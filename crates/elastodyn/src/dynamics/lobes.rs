@@ -507,6 +507,10 @@ impl Lobes {
                     }
                     let at_anchor: Vec<Vec<Found>> =
                         anchors.par_iter().map(|&i| full(rpm[i])).collect::<Result<_, _>>()?;
+                    // The sequence of crossings: up or down, and the kind of each.
+                    let ups = |b: &[Found]| -> Vec<(bool, Bifurcation)> {
+                        b.iter().map(|c| (c.crossing.to_unstable, c.crossing.kind)).collect()
+                    };
                     // Continuation over i0 + 1 .. i1 from `b0` (the ends have the same sequence
                     // of crossings): up to the first speed whose boundaries, by a full scan
                     // where the continuation failed, have another sequence (then it ends there).
@@ -548,11 +552,11 @@ impl Lobes {
                             let speed = SpeedMap::new(&sub, cutting, n, steps_at(n));
                             speed.set_warm(std::mem::take(&mut carry));
                             let b = match sdm::follow(&speed, n, &guess, depth_max, 0.03, tol)? {
-                                Some(b) if same_sequence(&b, b0) => b,
+                                Some(b) if ups(&b) == ups(b0) => b,
                                 _ => sdm::boundaries(&speed, n, &grid, tol)?,
                             };
                             carry = speed.take_warm();
-                            let changed = !same_sequence(&b, b0);
+                            let changed = ups(&b) != ups(b0);
                             out.push(b);
                             if changed {
                                 break;
@@ -560,25 +564,49 @@ impl Lobes {
                         }
                         Ok::<_, DynamicsError>(out)
                     };
-                    // Each block between two anchors, in parallel; inside, where the two ends
-                    // differ, a full scan halfway (bisection in speed) and the two halves in
-                    // parallel, until the ends of each piece agree or are neighbours.
-                    let scan = |i: usize| full(rpm[i]);
                     let inner: Vec<Vec<Option<Vec<Found>>>> = (0..anchors.len() - 1)
                         .into_par_iter()
                         .map(|k| {
+                            // Where the two ends differ, a full scan halfway (bisection in
+                            // speed), until the ends of each piece agree or are neighbours.
                             let (i0, i1) = (anchors[k], anchors[k + 1]);
-                            let mut inner = vec![None; i1 - i0 - 1];
-                            let (b0, b1) = (&at_anchor[k], &at_anchor[k + 1]);
-                            fill_piece(i0, i1, b0, b1, &mut inner, &scan, &run)?;
-                            Ok(inner)
+                            let mut res: Vec<Option<Vec<Found>>> = vec![None; i1 - i0 + 1];
+                            res[0] = Some(at_anchor[k].clone());
+                            res[i1 - i0] = Some(at_anchor[k + 1].clone());
+                            let mut pieces = vec![(i0, i1)];
+                            while let Some((a, b)) = pieces.pop() {
+                                if b - a <= 1 {
+                                    continue;
+                                }
+                                let (ba, bb) = (
+                                    res[a - i0].clone().expect("piece ends are computed"),
+                                    res[b - i0].as_ref().expect("piece ends are computed"),
+                                );
+                                if ups(&ba) == ups(bb) {
+                                    let got = run(a, b, &ba, bb)?;
+                                    let end = a + got.len();
+                                    for (j, v) in got.into_iter().enumerate() {
+                                        res[a + 1 + j - i0] = Some(v);
+                                    }
+                                    if end < b - 1 {
+                                        pieces.push((end, b));
+                                    }
+                                } else {
+                                    let mid = (a + b) / 2;
+                                    res[mid - i0] = Some(full(rpm[mid])?);
+                                    pieces.push((mid, b));
+                                    pieces.push((a, mid));
+                                }
+                            }
+                            Ok(res)
                         })
                         .collect::<Result<_, DynamicsError>>()?;
                     let mut all = Vec::with_capacity(rpm.len());
                     for k in 0..anchors.len() {
                         all.push(at_anchor[k].clone());
                         if k + 1 < anchors.len() {
-                            for v in &inner[k] {
+                            let r = &inner[k];
+                            for v in &r[1..r.len() - 1] {
                                 all.push(v.clone().expect("every speed is computed"));
                             }
                         }
@@ -605,65 +633,6 @@ impl Lobes {
             }
         }
     }
-}
-
-/// Whether two speeds' crossings have the same sequence (up or down, and the kind of each).
-fn same_sequence(a: &[Found], b: &[Found]) -> bool {
-    a.len() == b.len()
-        && a.iter().zip(b).all(|(x, y)| {
-            (x.crossing.to_unstable, x.crossing.kind) == (y.crossing.to_unstable, y.crossing.kind)
-        })
-}
-
-/// A full scan at speed index `i` ([`Lobes::compute`]).
-type ScanFn<'a> = dyn Fn(usize) -> Result<Vec<Found>, DynamicsError> + Sync + 'a;
-/// The continuation over the speeds between two indices from the boundaries at both ends
-/// ([`Lobes::compute`]): the speeds computed, up to the first whose sequence changed.
-type RunFn<'a> =
-    dyn Fn(usize, usize, &[Found], &[Found]) -> Result<Vec<Vec<Found>>, DynamicsError> + Sync + 'a;
-
-/// The boundaries at the speeds strictly between indices `a` and `b` (`ba`, `bb` at the ends)
-/// into `inner` (`inner[j]` is speed `a + 1 + j`): by continuation where the ends have the
-/// same sequence of crossings (and again from where it stopped), else a full scan halfway and
-/// the two halves in parallel. Each piece depends on its ends only, so the result does not
-/// depend on the threads.
-fn fill_piece(
-    a: usize,
-    b: usize,
-    ba: &[Found],
-    bb: &[Found],
-    inner: &mut [Option<Vec<Found>>],
-    scan: &ScanFn,
-    run: &RunFn,
-) -> Result<(), DynamicsError> {
-    if b - a <= 1 {
-        return Ok(());
-    }
-    if same_sequence(ba, bb) {
-        let got = run(a, b, ba, bb)?;
-        let end = a + got.len();
-        for (j, v) in got.into_iter().enumerate() {
-            inner[j] = Some(v);
-        }
-        if end > a && end < b - 1 {
-            let (head, tail) = inner.split_at_mut(end - a);
-            let be = head[end - a - 1].as_deref().expect("the continuation computed it");
-            fill_piece(end, b, be, bb, tail, scan, run)?;
-        }
-    } else {
-        let mid = (a + b) / 2;
-        let bm = scan(mid)?;
-        let (left, rest) = inner.split_at_mut(mid - a - 1);
-        let (slot, right) = rest.split_first_mut().expect("a < mid < b");
-        let (l, r) = rayon::join(
-            || fill_piece(a, mid, ba, &bm, left, scan, run),
-            || fill_piece(mid, b, &bm, bb, right, scan, run),
-        );
-        l?;
-        r?;
-        *slot = Some(bm);
-    }
-    Ok(())
 }
 
 /// Chatter frequencies (rad/s): a log grid over `[0.5 ω_min, 5 ω_max]` and, for half the
