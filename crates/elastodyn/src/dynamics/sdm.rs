@@ -282,9 +282,7 @@ impl<'a> SpeedMap<'a> {
         std::mem::take(&mut *self.warm.borrow_mut())
     }
 
-    /// The step matrices at depth `a` (m), in the balanced state `y = (q_r, q̇_r / ω_r)`
-    /// (the same multipliers; the step matrices' entries then scale with `ω Δt`, not `ω² Δt`,
-    /// so that their exponential needs no squaring).
+    /// The map at depth `a` (m) with its own buffers (for checks; [`SpeedMap::fill`]).
     #[cfg(test)]
     pub(crate) fn at_depth(&self, a: f64) -> DepthMap<'_> {
         let mut mats = StepMats::default();
@@ -292,8 +290,10 @@ impl<'a> SpeedMap<'a> {
         DepthMap { speed: self, mats }
     }
 
-    /// The step matrices of [`SpeedMap::at_depth`] into `mats` (resized; `exp` the direct
-    /// exponential's buffers, made at the first use).
+    /// The step matrices at depth `a` (m) into `mats` (resized), in the balanced state
+    /// `y = (q_r, q̇_r / ω_r)` (the same multipliers; the step matrices' entries then scale
+    /// with `ω Δt`, not `ω² Δt`, so that their exponential needs no squaring); `exp` the direct
+    /// exponential's buffers, made at the first use.
     fn fill(&self, a: f64, mats: &mut StepMats, exp: &mut Option<StepExp>) {
         let nm = self.modal.omega.len();
         let n2 = 2 * nm;
