@@ -752,12 +752,13 @@ fn benchmark_chart_matches_an_independent_dde_reference() {
 /// `sdm_converges_with_the_steps`: 5000 rpm is on one).
 ///
 /// **Low immersion** (a/D = 0.05, the flip lobes at 10000 and 15000 rpm and a Hopf lobe at
-/// 20000; 40 and 80 steps on the 0.02 mm grid over 0–10 mm, 160 steps on a 0.004–0.008 mm grid
-/// over ±3 % of the 80-step value, which is stable at its foot): the values are not monotone in
-/// the steps at 15000 rpm (the cut, 14 % of the period, holds 6–23 steps and its entry and exit
-/// fall inside steps), so no extrapolation; the 160-step value changes by at most 0.32 % from
-/// 80 steps (0.32 %, 0.15 %, 0.13 %), and by half or less of the 40-to-80 change, so its own
-/// error is about that. This code's critical depth is within 1 % of the 160-step value: that
+/// 20000; 40 and 80 steps on the 0.02 mm grid over 0–10 mm, 160 steps on a 0.002–0.008 mm grid
+/// over ±3 % of the 80-step value, which is stable at its foot): the values converge at no
+/// single order (the changes from 80 to 160 steps are 0.38, 0.50 and 0.28 of those from 40 to
+/// 80; the cut, 14 % of the period, holds 6–23 steps and its entry and exit fall inside
+/// steps), so no extrapolation; the 160-step value changes by at most 0.32 % from 80 steps
+/// (0.32 %, 0.15 %, 0.13 %), by half or less of the 40-to-80 change, so its own error is
+/// about that. This code's critical depth is within 1 % of the 160-step value: that
 /// 0.32 %, this code's automatic-step error at low immersion (below 0.5 %,
 /// `sdm_converges_with_the_steps`) and the boundary's 1e-3 tolerance (measured 0.3 %, 0.5 %,
 /// 0.7 %).
