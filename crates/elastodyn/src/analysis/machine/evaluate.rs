@@ -21,29 +21,6 @@ use crate::synthesis::reduced::{rigid_at, rigid_mass_matrix};
 
 use super::*;
 
-/// A body block handed to [`MachineModel::solve_blocks`]: borrowed (copied into the result)
-/// or shared (the full reference's, kept by the result without a copy).
-pub(super) enum HeldBlock<'a> {
-    Borrowed(&'a BodyBlock),
-    Shared(Arc<BodyBlock>),
-}
-
-impl HeldBlock<'_> {
-    fn as_ref(&self) -> &BodyBlock {
-        match self {
-            HeldBlock::Borrowed(b) => b,
-            HeldBlock::Shared(b) => b,
-        }
-    }
-
-    fn into_shared(self) -> Arc<BodyBlock> {
-        match self {
-            HeldBlock::Borrowed(b) => Arc::new(b.clone()),
-            HeldBlock::Shared(b) => b,
-        }
-    }
-}
-
 /// The modes asked of [`MachineModel::solve`]: their tolerance, their count and the mode
 /// solver's start (a map's [`WarmStart`], or none: a cold start).
 pub(super) struct ModeRequest<'a> {
@@ -134,6 +111,7 @@ impl MachineModel {
         if shapes == Shapes::Expand {
             self.prefetch_shapes();
         }
+        // A body's own block at this pose (sliding, or scaled); the others share the plan's.
         let mut owned: Vec<Option<BodyBlock>> = Vec::with_capacity(self.plans.len());
         for (b, plan) in self.plans.iter().enumerate() {
             let block = match &plan.sliding {
@@ -146,7 +124,7 @@ impl MachineModel {
             };
             owned.push(match scales {
                 Some(s) if !s.is_identity_for(b) => {
-                    let base = block.as_ref().or(plan.fixed.as_ref()).expect("a block per body");
+                    let base = block.as_ref().or(plan.fixed.as_deref()).expect("a block per body");
                     Some(self.scale_body(b, base, s)?)
                 }
                 _ => block,
@@ -154,16 +132,19 @@ impl MachineModel {
         }
         let joints = self.posed_joints(poses, scales)?;
         let connections = self.connections_of(&joints)?;
-        let blocks: Vec<&BodyBlock> = self
+        let blocks: Vec<Arc<BodyBlock>> = self
             .plans
             .iter()
-            .zip(&owned)
-            .map(|(p, o)| o.as_ref().or(p.fixed.as_ref()).expect("a block per body"))
+            .zip(owned)
+            .map(|(p, o)| match o {
+                Some(b) => Arc::new(b),
+                None => Arc::clone(p.fixed.as_ref().expect("a block per body")),
+            })
             .collect();
         let t_blocks = t0.elapsed().as_secs_f64();
-        let (r, f) = self.solve(
+        let (r, f) = self.solve_blocks(
             poses,
-            &blocks,
+            blocks,
             &connections,
             t_blocks,
             ModeRequest {
@@ -221,29 +202,18 @@ impl MachineModel {
         out
     }
 
-    pub(super) fn solve(
-        &self,
-        poses: &[Pose],
-        blocks: &[&BodyBlock],
-        connections: &[Connection],
-        t_blocks: f64,
-        request: ModeRequest<'_>,
-    ) -> Result<(PoseResult, MachineFactor), MachineError> {
-        let blocks = blocks.iter().map(|&b| HeldBlock::Borrowed(b)).collect();
-        self.solve_blocks(poses, blocks, connections, t_blocks, request)
-    }
-
-    /// [`Self::solve`] with blocks the result may share (the full reference's sparse blocks,
-    /// hundreds of megabytes, are shared with the result, not copied).
+    /// The machine of `owned` at `poses`: assembly, factor, tool compliance and modes. The
+    /// result takes the blocks over (shared: the full reference's sparse blocks, hundreds of
+    /// megabytes, and the fixed bodies' blocks are moved or shared, not copied).
     pub(super) fn solve_blocks(
         &self,
         poses: &[Pose],
-        owned: Vec<HeldBlock<'_>>,
+        owned: Vec<Arc<BodyBlock>>,
         connections: &[Connection],
         t_blocks: f64,
         request: ModeRequest<'_>,
     ) -> Result<(PoseResult, MachineFactor), MachineError> {
-        let refs: Vec<&BodyBlock> = owned.iter().map(|b| b.as_ref()).collect();
+        let refs: Vec<&BodyBlock> = owned.iter().map(|b| &**b).collect();
         let blocks = &refs[..];
         let ModeRequest { tolerance, count: modes, warm, early_sturm_shift } = request;
         let t0 = Instant::now();
@@ -293,7 +263,7 @@ impl MachineModel {
             machine,
             blocks: {
                 drop(refs);
-                owned.into_iter().map(HeldBlock::into_shared).collect()
+                owned
             },
         };
         Ok((r, factor))

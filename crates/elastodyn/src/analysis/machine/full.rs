@@ -18,7 +18,6 @@ use crate::reduce::JunctionKind;
 use crate::synthesis::full::{FullAttachment, FullBody, Sliding};
 use crate::synthesis::machine::MachineFactor;
 
-use super::evaluate::HeldBlock;
 use super::*;
 
 impl MachineModel {
@@ -92,7 +91,7 @@ impl MachineModel {
                     }
                 })
                 .collect();
-            blocks.push(HeldBlock::Shared(self.full_block(b, &full[b], attachments)?));
+            blocks.push(self.full_block(b, &full[b], attachments)?);
         }
         let joints = self.posed_joints(poses, None)?;
         let connections = self.connections_of(&joints)?;
