@@ -69,7 +69,7 @@
 //! 8e-4 … 1.7e-2 — condensed junctions cost no accuracy in these modes at 1/36 of the size.
 //!
 //! **Two cores.** Steps 4 and 5 of Craig–Bampton share only the factor of `k_ii` (read-only),
-//! so the static modes' `n_b`-column solve runs on a second thread beside the fixed-interface
+//! so the static modes' `n_b`-column solve runs beside (`rayon::join`, on the pool's second worker) the fixed-interface
 //! Lanczos iteration, whose block solves run on one thread (the iteration's own second thread,
 //! the Sturm check's `LDLᵀ`, starts only once its Ritz values have settled,
 //! [`crate::solve::lanczos`], "Early Sturm shift"). ICMS needs the static modes first and
@@ -578,13 +578,12 @@ pub fn reduce(
     // `t_s`: the static part of the basis; `t_icms`: the ICMS modes kept as corrections.
     let (t_s, t_icms, phi) = match params.method {
         ReductionMethod::CraigBampton => {
-            // The static modes' solve on a second thread beside the Lanczos iteration, whose
-            // block solves run on one thread (module documentation, "Two cores").
-            let (statics, modes) = std::thread::scope(|scope| {
-                let statics = scope.spawn(static_modes);
-                let modes = fixed_modes(&chol);
-                (statics.join().unwrap_or_else(|e| std::panic::resume_unwind(e)), modes)
-            });
+            // The static modes' solve beside the Lanczos iteration, whose block solves run on
+            // one thread (module documentation, "Two cores"). `rayon::join`, not a plain
+            // thread: the static modes' products run on rayon's pool, and a pool worker (parts
+            // reduced in parallel) blocked on a plain thread that waits for that pool would
+            // deadlock it; a worker waiting in `join` works on the pool's jobs meanwhile.
+            let (statics, modes) = rayon::join(static_modes, || fixed_modes(&chol));
             let (t_g, seconds_static) = statics?;
             let (phi, values, seconds_modes) = modes?;
             info.seconds_static = seconds_static;

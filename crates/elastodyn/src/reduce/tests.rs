@@ -887,3 +887,26 @@ fn timing_17k_dofs_four_junctions() {
         );
     }
 }
+
+/// Parts reduced in parallel on a two-worker rayon pool (as `trimule` and the model loader
+/// reduce them) finish and give the sequential reduction bit for bit: Craig–Bampton's static
+/// modes run beside the Lanczos through `rayon::join`, and a worker waiting there keeps
+/// working on the pool's jobs (a plain thread, waited for by both workers while it needed the
+/// pool itself, deadlocked the two-core machine).
+#[test]
+fn parallel_reductions_on_a_two_worker_pool_equal_the_sequential_one() {
+    use rayon::prelude::*;
+    let mesh = free_beam();
+    let sequential = reduce(&mesh, &steel(), &free_junctions(), &params(6)).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let parallel: Vec<_> = pool.install(|| {
+        (0..4)
+            .into_par_iter()
+            .map(|_| reduce(&mesh, &steel(), &free_junctions(), &params(6)).unwrap())
+            .collect()
+    });
+    for red in &parallel {
+        assert_eq!(red.k_r, sequential.k_r);
+        assert_eq!(red.m_r, sequential.m_r);
+    }
+}
