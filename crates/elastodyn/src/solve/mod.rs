@@ -7,6 +7,7 @@
 pub mod arrowhead;
 pub mod block_krylov;
 pub mod dense;
+pub mod gather;
 pub mod lanczos;
 pub mod sparse;
 pub mod spmm;

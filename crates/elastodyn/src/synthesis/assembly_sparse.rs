@@ -7,6 +7,7 @@
 use super::block::{rotation_roles, BlockMatrix, BodyBlock};
 use super::error::SynthesisError;
 use crate::kinematics::{Mat3, Pose};
+use crate::solve::gather::{gather_pair, ColumnGather};
 use crate::SparseMat;
 
 /// Sparse assembly: the rotated blocks `T A Tᵀ` and the springs, built column by column in
@@ -37,7 +38,6 @@ pub(super) fn assemble_sparse(
     n_dof: usize,
     springs: &[(usize, usize, f64)],
 ) -> Result<(SparseMat, SparseMat), SynthesisError> {
-    use rayon::prelude::*;
     let images: Vec<Images> = bodies
         .iter()
         .enumerate()
@@ -97,79 +97,7 @@ pub(super) fn assemble_sparse(
         spr_ptr: &spr_ptr,
         spr: &spr,
     };
-    // column ranges for the tasks (many small ones: junction columns are much denser)
-    let n_tasks = (16 * rayon::current_num_threads()).clamp(1, n_dof.max(1));
-    let ranges: Vec<(usize, usize)> =
-        (0..n_tasks).map(|t| (t * n_dof / n_tasks, (t + 1) * n_dof / n_tasks)).collect();
-    // pass 1: the number of distinct rows of every column
-    let counts: Vec<Vec<usize>> = ranges
-        .par_iter()
-        .map_init(
-            || vec![usize::MAX; n_dof],
-            |mark, &(c0, c1)| {
-                (c0..c1)
-                    .map(|gj| {
-                        let mut n = 0usize;
-                        gather.column(gj, |gi, _, _| {
-                            if mark[gi] != gj {
-                                mark[gi] = gj;
-                                n += 1;
-                            }
-                        });
-                        n
-                    })
-                    .collect()
-            },
-        )
-        .collect();
-    let mut col_ptr = Vec::with_capacity(n_dof + 1);
-    col_ptr.push(0usize);
-    for n in counts.iter().flatten() {
-        col_ptr.push(col_ptr[col_ptr.len() - 1] + n);
-    }
-    drop(counts);
-    let nnz = col_ptr[n_dof];
-    // pass 2: values and sorted rows, written in place (each task its own slices)
-    let (mut rows_k, mut rows_m) = (vec![0usize; nnz], vec![0usize; nnz]);
-    let (mut kv, mut mv) = (vec![0.0f64; nnz], vec![0.0f64; nnz]);
-    let mut tasks = Vec::with_capacity(n_tasks);
-    {
-        let (mut rk, mut rm, mut k, mut m) =
-            (&mut rows_k[..], &mut rows_m[..], &mut kv[..], &mut mv[..]);
-        for &(c0, c1) in &ranges {
-            let len = col_ptr[c1] - col_ptr[c0];
-            let (a, rk2) = std::mem::take(&mut rk).split_at_mut(len);
-            let (b, rm2) = std::mem::take(&mut rm).split_at_mut(len);
-            let (c, k2) = std::mem::take(&mut k).split_at_mut(len);
-            let (d, m2) = std::mem::take(&mut m).split_at_mut(len);
-            (rk, rm, k, m) = (rk2, rm2, k2, m2);
-            tasks.push((c0, c1, a, b, c, d));
-        }
-    }
-    tasks.into_par_iter().for_each_init(
-        || Accumulator::new(n_dof),
-        |acc, (c0, c1, rk, rm, k, m)| {
-            let base = col_ptr[c0];
-            for gj in c0..c1 {
-                acc.rows.clear();
-                gather.column(gj, |gi, wk, wm| acc.add(gi, gj, wk, wm));
-                if !acc.rows.is_sorted() {
-                    acc.rows.sort_unstable();
-                }
-                let (p0, p1) = (col_ptr[gj] - base, col_ptr[gj + 1] - base);
-                rk[p0..p1].copy_from_slice(&acc.rows);
-                rm[p0..p1].copy_from_slice(&acc.rows);
-                for (p, &g) in (p0..p1).zip(&acc.rows) {
-                    k[p] = acc.k[g];
-                    m[p] = acc.m[g];
-                }
-            }
-        },
-    );
-    let sym = |rows| {
-        faer::sparse::SymbolicSparseColMat::new_checked(n_dof, n_dof, col_ptr.clone(), None, rows)
-    };
-    Ok((SparseMat::new(sym(rows_k), kv), SparseMat::new(sym(rows_m), mv)))
+    Ok(gather_pair(n_dof, &gather))
 }
 
 /// What global columns gather (see `assemble_sparse`).
@@ -187,7 +115,7 @@ struct Gather<'a> {
     spr: &'a [(usize, f64)],
 }
 
-impl Gather<'_> {
+impl ColumnGather for Gather<'_> {
     /// Calls `f(g_i, w_k, w_m)` for every contribution to global column `gj`.
     #[inline(always)]
     fn column(&self, gj: usize, mut f: impl FnMut(usize, f64, f64)) {
@@ -290,38 +218,5 @@ fn for_each_in_col(a: &BlockMatrix, j: usize, mut f: impl FnMut(usize, f64)) {
                 f(i, v);
             }
         }
-    }
-}
-
-/// Dense accumulators of one global column of `K` and `M` with a marker (the column being
-/// built) and the list of touched rows.
-struct Accumulator {
-    mark: Vec<usize>,
-    k: Vec<f64>,
-    m: Vec<f64>,
-    rows: Vec<usize>,
-}
-
-impl Accumulator {
-    fn new(n: usize) -> Self {
-        Accumulator {
-            mark: vec![usize::MAX; n],
-            k: vec![0.0; n],
-            m: vec![0.0; n],
-            rows: Vec::new(),
-        }
-    }
-
-    /// Adds `wk` to `K` and `wm` to `M` at row `g` of column `col`.
-    #[inline(always)]
-    fn add(&mut self, g: usize, col: usize, wk: f64, wm: f64) {
-        if self.mark[g] != col {
-            self.mark[g] = col;
-            self.k[g] = 0.0;
-            self.m[g] = 0.0;
-            self.rows.push(g);
-        }
-        self.k[g] += wk;
-        self.m[g] += wm;
     }
 }

@@ -40,6 +40,7 @@ use faer::sparse::Triplet;
 use faer::Mat;
 
 use crate::constraint::rbe3::VirtualNode;
+use crate::solve::gather::{gather_pair, ColumnGather};
 use crate::SparseMat;
 
 /// Largest number of nodes of a patch before it is split (see the module docs): a patch's
@@ -389,10 +390,9 @@ pub(crate) fn patch_transform(
 /// much more work than needed. Here column `b` of the result is gathered directly:
 /// `Σ_g T[g, b] Σ_f T[f, ·]ᵀ k[f, g]` over the rows `g` of column `b` of `T`, the stored entries
 /// `f` of column `g` of `k` and the row `f` of `T` (one entry for a kept DOF), so every stored
-/// entry of `k` is read once per image pair, for `k` and `m` in the same traversal. Two passes
-/// over the columns, parallel over column ranges (rayon), as the machine's sparse assembly
-/// (`synthesis::assembly_sparse`): the first counts each column's distinct rows (the column
-/// pointers), the second accumulates the values and writes the sorted rows. The pattern is
+/// entry of `k` is read once per image pair, for `k` and `m` in the same traversal, by the
+/// kernel the machine's sparse assembly uses ([`crate::solve::gather::gather_pair`]: two
+/// parallel passes over the columns, counting rows, then summing and writing them sorted). The pattern is
 /// the structural one of the product (a cancellation leaves an explicit zero), as faer's
 /// symbolic product gives; the values equal it up to the order of the sums (test
 /// `congruence_matches_sparse_products`).
@@ -402,7 +402,6 @@ pub(crate) fn congruence_pair(
     t: &SparseMat,
     tt: &SparseMat,
 ) -> (SparseMat, SparseMat) {
-    use rayon::prelude::*;
     let n = t.ncols();
     debug_assert_eq!(k.symbolic().col_ptr(), m.symbolic().col_ptr());
     debug_assert_eq!(k.symbolic().row_idx(), m.symbolic().row_idx());
@@ -417,79 +416,7 @@ pub(crate) fn congruence_pair(
         "congruence_pair: compressed matrices expected"
     );
     let g = Gather { tcp, trow, tv, kcp, krow, kv, mv, rcp, rcol, rv };
-    let n_tasks = (16 * rayon::current_num_threads()).clamp(1, n.max(1));
-    let ranges: Vec<(usize, usize)> =
-        (0..n_tasks).map(|i| (i * n / n_tasks, (i + 1) * n / n_tasks)).collect();
-    // pass 1: distinct rows of every column
-    let counts: Vec<Vec<usize>> = ranges
-        .par_iter()
-        .map_init(
-            || vec![usize::MAX; n],
-            |mark, &(c0, c1)| {
-                (c0..c1)
-                    .map(|b| {
-                        let mut cnt = 0usize;
-                        g.column(b, |a, _, _| {
-                            if mark[a] != b {
-                                mark[a] = b;
-                                cnt += 1;
-                            }
-                        });
-                        cnt
-                    })
-                    .collect()
-            },
-        )
-        .collect();
-    let mut col_ptr = Vec::with_capacity(n + 1);
-    col_ptr.push(0usize);
-    for c in counts.iter().flatten() {
-        col_ptr.push(col_ptr[col_ptr.len() - 1] + c);
-    }
-    drop(counts);
-    let nnz = col_ptr[n];
-    // pass 2: sorted rows and both values, written in place (each task its own slices)
-    let (mut rows, mut kval, mut mval) = (vec![0usize; nnz], vec![0.0f64; nnz], vec![0.0f64; nnz]);
-    let mut tasks = Vec::with_capacity(n_tasks);
-    {
-        let (mut r, mut a, mut b) = (&mut rows[..], &mut kval[..], &mut mval[..]);
-        for &(c0, c1) in &ranges {
-            let len = col_ptr[c1] - col_ptr[c0];
-            let (r1, r2) = std::mem::take(&mut r).split_at_mut(len);
-            let (a1, a2) = std::mem::take(&mut a).split_at_mut(len);
-            let (b1, b2) = std::mem::take(&mut b).split_at_mut(len);
-            (r, a, b) = (r2, a2, b2);
-            tasks.push((c0, c1, r1, a1, b1));
-        }
-    }
-    tasks.into_par_iter().for_each_init(
-        || (vec![usize::MAX; n], vec![0.0f64; n], vec![0.0f64; n], Vec::<usize>::new()),
-        |(mark, acc_k, acc_m, touched), (c0, c1, r, a, b)| {
-            let base = col_ptr[c0];
-            for (col, &start) in (c0..c1).zip(&col_ptr[c0..c1]) {
-                touched.clear();
-                g.column(col, |i, wk, wm| {
-                    if mark[i] != col {
-                        mark[i] = col;
-                        acc_k[i] = 0.0;
-                        acc_m[i] = 0.0;
-                        touched.push(i);
-                    }
-                    acc_k[i] += wk;
-                    acc_m[i] += wm;
-                });
-                touched.sort_unstable();
-                for (p, &i) in (start - base..).zip(touched.iter()) {
-                    r[p] = i;
-                    a[p] = acc_k[i];
-                    b[p] = acc_m[i];
-                }
-            }
-        },
-    );
-    let sym =
-        |rows| faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr.clone(), None, rows);
-    (SparseMat::new(sym(rows.clone()), kval), SparseMat::new(sym(rows), mval))
+    gather_pair(n, &g)
 }
 
 /// The arrays [`congruence_pair`] reads: `T` by columns (`tcp`, `trow`, `tv`), `k` and `m` on
@@ -507,7 +434,7 @@ struct Gather<'a> {
     rv: &'a [f64],
 }
 
-impl Gather<'_> {
+impl ColumnGather for Gather<'_> {
     /// Calls `f(a, w_k, w_m)` for every term `T[f, a] k[f, g] T[g, b]` (and `m`'s) of column
     /// `b` of the congruence.
     #[inline(always)]
