@@ -26,12 +26,6 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-// mimalloc instead of the system allocator: a pose allocates and frees several hundred small
-// matrices, and glibc's malloc/free with its consolidation was ≈ 15 % of a map's samples
-// (BENCHMARKS.md, "One pose and the map: allocation, shared blocks, the mode solver's block").
-#[global_allocator]
-static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 fn main() -> ExitCode {
     // Ctrl-C / SIGTERM: no half-written temporary file is left behind (the targets keep their
     // previous content); exit status 130 as a shell reports an interrupt.
