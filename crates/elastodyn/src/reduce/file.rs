@@ -161,7 +161,7 @@ pub fn save_modal(
     w.add_mat("modal_recovery", modal)?;
     let mut meta = Map::new();
     meta.insert("units".into(), Value::from("SI (m per kg^0.5 m)"));
-    meta.insert(KEY_ARRAYS_HASH.into(), Value::from(modal_hash(modal).to_hex()));
+    meta.insert(KEY_ARRAYS_HASH.into(), Value::from(array_hash("modal_recovery", modal).to_hex()));
     write_cache(&modal_path(path), &mut w, meta, MODAL_FORMAT, FORMAT_VERSION, hash)?;
     Ok(())
 }
@@ -175,39 +175,8 @@ pub fn load_modal(
     n_nodes: usize,
     n_modal: usize,
 ) -> Result<Result<Mat<f64>, CacheMiss>, ReducedFileError> {
-    let mpath = modal_path(path);
-    let archive = match load_validated(&mpath, MODAL_FORMAT, FORMAT_VERSION, hash)? {
-        CacheLookup::Hit(a) => a,
-        CacheLookup::Miss(m) => return Ok(Err(m)),
-    };
-    let corrupt = |r: String| Ok(Err(CacheMiss::Corrupt(format!("{}: {r}", mpath.display()))));
-    let modal = match archive.f64_mat("modal_recovery") {
-        Ok(r) => r,
-        Err(e) => return corrupt(e.to_string()),
-    };
-    if modal.nrows() != 3 * n_nodes || modal.ncols() != n_modal {
-        return corrupt(format!(
-            "modal_recovery is {}x{}, expected {}x{n_modal}",
-            modal.nrows(),
-            modal.ncols(),
-            3 * n_nodes
-        ));
-    }
-    let meta = match archive.json(METADATA_ENTRY) {
-        Ok(m) => m,
-        Err(e) => return corrupt(e.to_string()),
-    };
-    if meta[KEY_ARRAYS_HASH].as_str() != Some(modal_hash(modal.as_ref()).to_hex().as_str()) {
-        return corrupt(
-            "the stored modal recovery does not match its checksum (changed after it was \
-             written)"
-                .into(),
-        );
-    }
-    if modal.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
-        return corrupt("`modal_recovery` has a non-finite entry".into());
-    }
-    Ok(Ok(modal))
+    let shape = (3 * n_nodes, n_modal);
+    load_matrix(&modal_path(path), MODAL_FORMAT, "modal_recovery", "modal recovery", shape, hash)
 }
 
 /// Saves a reduced component atomically (temporary file + rename): the recovery file
@@ -248,7 +217,7 @@ pub fn save_as(
     w.add_mat("recovery", rc.recovery.as_ref())?;
     let mut meta = Map::new();
     meta.insert("units".into(), Value::from("SI (m)"));
-    let sum = recovery_hash(rc.recovery.as_ref());
+    let sum = array_hash("recovery", rc.recovery.as_ref());
     meta.insert(KEY_ARRAYS_HASH.into(), Value::from(sum.to_hex()));
     write_cache(&recovery_path(path), &mut w, meta, RECOVERY_FORMAT, FORMAT_VERSION, hash)?;
     save_core(rc, path, hash, what)
@@ -315,17 +284,11 @@ fn arrays_hash(
     h.finish()
 }
 
-/// Checksum of the recovery file's array ([`KEY_ARRAYS_HASH`]).
-fn recovery_hash(recovery: faer::MatRef<'_, f64>) -> ContentHash {
-    let mut h = ContentHasher::new("elastodyn.reduced_component.recovery");
-    hash_mat(&mut h, "recovery", recovery);
-    h.finish()
-}
-
-/// Checksum of the modal recovery file's array ([`KEY_ARRAYS_HASH`]).
-fn modal_hash(modal: faer::MatRef<'_, f64>) -> ContentHash {
-    let mut h = ContentHasher::new("elastodyn.reduced_component.modal_recovery");
-    hash_mat(&mut h, "modal_recovery", modal);
+/// Checksum of a side file's one array `entry` ([`KEY_ARRAYS_HASH`]): the recovery file's
+/// `recovery`, the modal recovery file's `modal_recovery`.
+fn array_hash(entry: &str, a: faer::MatRef<'_, f64>) -> ContentHash {
+    let mut h = ContentHasher::new(&format!("elastodyn.reduced_component.{entry}"));
+    hash_mat(&mut h, entry, a);
     h.finish()
 }
 
@@ -428,37 +391,53 @@ pub fn load_recovery(
     n_nodes: usize,
     n_reduced: usize,
 ) -> Result<Result<Mat<f64>, CacheMiss>, ReducedFileError> {
-    let rpath = recovery_path(path);
-    let archive = match load_validated(&rpath, RECOVERY_FORMAT, FORMAT_VERSION, hash)? {
+    let shape = (3 * n_nodes, n_reduced);
+    load_matrix(&recovery_path(path), RECOVERY_FORMAT, "recovery", "recovery", shape, hash)
+}
+
+/// The matrix `entry` (`shape`) of the side file `path` (a recovery or modal recovery file of
+/// format `format`), if the file is valid for `hash` (stamp, CRCs, its checksum
+/// [`KEY_ARRAYS_HASH`] over the entry, shape, finite entries); else the reason it cannot be
+/// used. `what` names the matrix in the messages.
+fn load_matrix(
+    path: &Path,
+    format: &str,
+    entry: &str,
+    what: &str,
+    shape: (usize, usize),
+    hash: &ContentHash,
+) -> Result<Result<Mat<f64>, CacheMiss>, ReducedFileError> {
+    let archive = match load_validated(path, format, FORMAT_VERSION, hash)? {
         CacheLookup::Hit(a) => a,
         CacheLookup::Miss(m) => return Ok(Err(m)),
     };
-    let corrupt = |r: String| Ok(Err(CacheMiss::Corrupt(format!("{}: {r}", rpath.display()))));
-    let recovery = match archive.f64_mat("recovery") {
-        Ok(r) => r,
+    let corrupt = |r: String| Ok(Err(CacheMiss::Corrupt(format!("{}: {r}", path.display()))));
+    let a = match archive.f64_mat(entry) {
+        Ok(a) => a,
         Err(e) => return corrupt(e.to_string()),
     };
-    if recovery.nrows() != 3 * n_nodes || recovery.ncols() != n_reduced {
+    if (a.nrows(), a.ncols()) != shape {
         return corrupt(format!(
-            "recovery is {}x{}, expected {}x{n_reduced}",
-            recovery.nrows(),
-            recovery.ncols(),
-            3 * n_nodes
+            "{entry} is {}x{}, expected {}x{}",
+            a.nrows(),
+            a.ncols(),
+            shape.0,
+            shape.1
         ));
     }
     let meta = match archive.json(METADATA_ENTRY) {
         Ok(m) => m,
         Err(e) => return corrupt(e.to_string()),
     };
-    if meta[KEY_ARRAYS_HASH].as_str() != Some(recovery_hash(recovery.as_ref()).to_hex().as_str()) {
-        return corrupt(
-            "the stored recovery does not match its checksum (changed after it was written)".into(),
-        );
+    if meta[KEY_ARRAYS_HASH].as_str() != Some(array_hash(entry, a.as_ref()).to_hex().as_str()) {
+        return corrupt(format!(
+            "the stored {what} does not match its checksum (changed after it was written)"
+        ));
     }
-    if recovery.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
-        return corrupt("`recovery` has a non-finite entry".into());
+    if a.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
+        return corrupt(format!("`{entry}` has a non-finite entry"));
     }
-    Ok(Ok(recovery))
+    Ok(Ok(a))
 }
 
 fn decode(a: &NpzArchive, path: &Path) -> Result<ReducedComponent, ReducedFileError> {
